@@ -1,0 +1,202 @@
+"""The maze environments: pure `reset(key)` / `step(state, action)` over `mujoco.mjx`.
+
+Follows mujoco_playground's `MjxEnv`/`State` conventions; knows physics and tasks, nothing of learning.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+
+with contextlib.redirect_stdout(io.StringIO()):  # mjx prints that the optional warp backend is absent
+  from mujoco import mjx
+
+from envs.maze import Physics, build_xml
+from envs.tasks import MULTI_GOALS, Task
+
+
+@struct.dataclass
+class State:
+  """One environment's state. `info` holds at least goal, distance, success and step."""
+
+  data: mjx.Data
+  obs: jax.Array
+  reward: jax.Array
+  done: jax.Array
+  metrics: dict[str, jax.Array] = struct.field(default_factory=dict)
+  info: dict[str, Any] = struct.field(default_factory=dict)
+
+
+# The physics `envs.make` uses: built for MJX and checked against REFERENCE_PHYSICS by
+# tests/test_faithful.py (docs/deviations.md says what differs and why).
+MJX_PHYSICS = Physics(
+    layout="pairs", integrator="Euler", iterations=3, ls_iterations=4, max_contact_points=8,
+    wall_geoms="torso_ankles")
+# A movable block (Push, Fall) weighs 1e-3 of the ant and rests on stiff box contacts: Newton
+# needs more iterations before the ant's contacts converge too, and box-box adds 4 contacts.
+MJX_BLOCK_PHYSICS = dataclasses.replace(
+    MJX_PHYSICS, iterations=6, ls_iterations=6, max_contact_points=12)
+# SPEC §1.1 as HIRO builds it: RK4 at 0.02 s, one box per cell, every ant geom colliding.
+REFERENCE_PHYSICS = Physics()
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+  """Everything `envs.make` can override. Physics fields are given flat (e.g. integrator="RK4")."""
+
+  physics: Physics | None = None  # None: the task's MJX default (`default_physics`)
+  frame_skip: int = 5  # physics steps per control step (0.1 s)
+  episode_length: int = 500
+  success_radius: float = 5.0
+  multi_goal: bool = False  # SPEC §1.4 "multi" training goals for antpush / antfall
+  mode: str = "train"  # "train": training goals; "eval": one of the task's eval goals per reset
+  reset_qpos_noise: float = 0.1  # qpos += U(-a, a) on the robot's joints
+  reset_qvel_noise: float = 0.1  # qvel += a N(0, 1) on the robot's dofs
+
+
+class MazeEnv:
+  """A maze task on MJX. Build with `envs.make(name, **overrides)`."""
+
+  def __init__(self, task: Task, config: EnvConfig = EnvConfig()):
+    if config.multi_goal:
+      if task.name not in MULTI_GOALS:
+        raise ValueError(f"multi_goal=True: task {task.name!r} has no multi-goal variant; "
+                         f"allowed for: {sorted(MULTI_GOALS)}")
+      task = task.with_multi_goals(*MULTI_GOALS[task.name])
+    if config.mode not in ("train", "eval"):
+      raise ValueError(f"mode={config.mode!r}; allowed: 'train', 'eval'")
+    if config.physics is None:
+      config = dataclasses.replace(config, physics=default_physics(task))
+    self.task, self.config = task, config
+    self.mj_model = mujoco.MjModel.from_xml_string(build_xml(task, config.physics))
+    self.mjx_model = mjx.put_model(self.mj_model)
+    self._data0 = mjx.make_data(self.mjx_model)
+    # The robot is built first, so its qpos/qvel lead the state vectors; the block's follow.
+    self._robot_nq = 15 if task.robot == "ant" else 2
+    self._robot_nv = 14 if task.robot == "ant" else 2
+    self._obs_nq, self._obs_nv = self._robot_nq, self._robot_nv
+    self._ctrl_range = jnp.asarray(self.mj_model.actuator_ctrlrange)
+    self.eval_goal_names = task.eval_goal_names
+    self.eval_goals = jnp.asarray([g for _, g in task.eval_goals], dtype=jnp.float32)
+
+  # MjxEnv-style attributes ------------------------------------------------------------------
+  @property
+  def observation_size(self) -> int:
+    return self._obs_nq + self._obs_nv + 1
+
+  @property
+  def action_size(self) -> int:
+    return self.mj_model.nu
+
+  @property
+  def goal_size(self) -> int:
+    return self.task.goal_dims
+
+  @property
+  def dt(self) -> float:
+    return self.mj_model.opt.timestep * self.config.frame_skip
+
+  @property
+  def action_low(self) -> jax.Array:
+    return self._ctrl_range[:, 0]
+
+  @property
+  def action_high(self) -> jax.Array:
+    return self._ctrl_range[:, 1]
+
+  # Pure functions ---------------------------------------------------------------------------
+  def sample_goal(self, key: jax.Array) -> jax.Array:
+    """A goal from the training distribution (or, in eval mode, one of the eval goals)."""
+    t = self.task
+    if self.config.mode == "eval":
+      return self.eval_goals[jax.random.randint(key, (), 0, len(self.eval_goals))]
+    if t.train_goal is not None:
+      return jnp.asarray(t.train_goal, dtype=jnp.float32)
+    lo, hi = jnp.asarray(t.train_goal_low), jnp.asarray(t.train_goal_high)
+    return jax.random.uniform(key, lo.shape, minval=lo, maxval=hi)
+
+  def reset(self, key: jax.Array, goal: jax.Array | None = None) -> State:
+    """Fresh start noise and a fresh goal (or `goal`, e.g. one of `eval_goals`) on every call."""
+    k_goal, k_pos, k_vel = jax.random.split(key, 3)
+    nq, nv = self._robot_nq, self._robot_nv
+    qpos = jnp.asarray(self.mj_model.qpos0)
+    qpos = qpos.at[:nq].add(jax.random.uniform(
+        k_pos, (nq,), minval=-self.config.reset_qpos_noise, maxval=self.config.reset_qpos_noise))
+    if self.task.robot == "ant":  # keep the free joint's quaternion a unit quaternion
+      qpos = qpos.at[3:7].set(qpos[3:7] / jnp.linalg.norm(qpos[3:7]))
+    qvel = jnp.zeros(self.mj_model.nv).at[:nv].set(
+        self.config.reset_qvel_noise * jax.random.normal(k_vel, (nv,)))
+    data = mjx.forward(self.mjx_model, self._data0.replace(qpos=qpos, qvel=qvel))
+    goal = self.sample_goal(k_goal) if goal is None else jnp.asarray(goal, dtype=jnp.float32)
+    step = jnp.zeros((), jnp.int32)
+    dist = self._distance(data, goal)
+    info = {"goal": goal, "distance": dist, "success": dist < self.config.success_radius,
+            "step": step}
+    return State(data=data, obs=self._obs(data, step), reward=jnp.zeros(()),
+                 done=jnp.zeros((), bool), metrics={}, info=info)
+
+  def step(self, state: State, action: jax.Array) -> State:
+    """One control step: `frame_skip` physics steps, task reward -||pos - goal||, 500-step limit."""
+    ctrl = jnp.clip(action, self.action_low, self.action_high)
+    data = state.data.replace(ctrl=ctrl)
+    data = jax.lax.fori_loop(
+        0, self.config.frame_skip, lambda _, d: mjx.step(self.mjx_model, d), data)
+    step = state.info["step"] + 1
+    goal = state.info["goal"]
+    dist = self._distance(data, goal)
+    info = {**state.info, "distance": dist, "success": dist < self.config.success_radius,
+            "step": step}
+    # The time limit ends the episode but is not a terminal state (SPEC §1.4): `done` marks it.
+    return state.replace(data=data, obs=self._obs(data, step), reward=-dist,
+                         done=step >= self.config.episode_length, info=info)
+
+  def _obs(self, data: mjx.Data, step: jax.Array) -> jax.Array:
+    # SPEC §1.2: qpos[0:15], qvel[0:14], step x 0.001; the block's pose is not observed.
+    return jnp.concatenate([data.qpos[: self._obs_nq], data.qvel[: self._obs_nv],
+                            (0.001 * step)[None].astype(data.qpos.dtype)])
+
+  def _distance(self, data: mjx.Data, goal: jax.Array) -> jax.Array:
+    return jnp.linalg.norm(data.qpos[: self.task.goal_dims] - goal)
+
+  def position(self, state: State) -> jax.Array:
+    """The robot's x, y, z (the point mass reports its fixed height)."""
+    if self.task.robot == "ant":
+      return state.data.qpos[:3]
+    return jnp.concatenate([state.data.qpos[:2], state.data.xpos[1, 2:3]])
+
+
+def _field_names(cls) -> list[str]:
+  return [f.name for f in dataclasses.fields(cls)]
+
+
+def default_physics(task: Task) -> Physics:
+  """The MJX physics a task gets unless overridden."""
+  return MJX_BLOCK_PHYSICS if task.block_axes else MJX_PHYSICS
+
+
+def make_config(task: Task, **overrides) -> EnvConfig:
+  """EnvConfig from flat overrides; physics fields may be given by name (integrator="RK4")."""
+  env_keys = [k for k in _field_names(EnvConfig) if k != "physics"]
+  phys_keys = _field_names(Physics)
+  unknown = sorted(set(overrides) - set(env_keys) - set(phys_keys) - {"physics"})
+  if unknown:
+    raise ValueError(f"unknown env override(s) {unknown}; allowed: {sorted(env_keys + phys_keys)}")
+  defaults = {**{k: getattr(EnvConfig(), k) for k in env_keys},
+              **{k: getattr(default_physics(task), k) for k in phys_keys}}
+  for k, v in overrides.items():
+    want = type(defaults.get(k, v))
+    ok = isinstance(v, want) and not (want is not bool and isinstance(v, bool))
+    ok = ok or (want is float and isinstance(v, int) and not isinstance(v, bool))
+    if not ok:
+      raise ValueError(f"env override {k}={v!r}: expected {want.__name__}")
+  physics = overrides.pop("physics", None) or default_physics(task)
+  physics = dataclasses.replace(physics, **{k: overrides.pop(k) for k in phys_keys if k in overrides})
+  return EnvConfig(physics=physics, **overrides)

@@ -1,0 +1,69 @@
+"""MuJoCo C rollouts of SPEC's reference physics, to check the MJX models against.
+
+Starts and actions come from the caller, so both simulators see exactly the same inputs.
+"""
+
+from __future__ import annotations
+
+import jax
+import mujoco
+import numpy as np
+
+from envs.env import REFERENCE_PHYSICS, MazeEnv
+from envs.maze import build_xml
+
+
+def reference_model(env: MazeEnv) -> mujoco.MjModel:
+  """The same task as `env`, built with HIRO's layout, RK4 at 0.02 s and every geom colliding."""
+  return mujoco.MjModel.from_xml_string(build_xml(env.task, REFERENCE_PHYSICS))
+
+
+def random_inputs(env: MazeEnv, key: jax.Array, n: int, steps: int):
+  """`n` start states drawn by `env.reset` and uniform random action sequences."""
+  k_reset, k_act = jax.random.split(key)
+  states = jax.vmap(env.reset)(jax.random.split(k_reset, n))
+  actions = jax.random.uniform(k_act, (n, steps, env.action_size),
+                               minval=env.action_low, maxval=env.action_high)
+  return states, actions
+
+
+def rollout_mjx(env: MazeEnv, states, actions) -> np.ndarray:
+  """Robot x, y, z after every control step: (n, steps, 3)."""
+  def one(state, acts):
+    def body(s, a):
+      s = env.step(s, a)
+      return s, env.position(s)
+    return jax.lax.scan(body, state, acts)[1]
+  return np.asarray(jax.jit(jax.vmap(one))(states, actions))
+
+
+def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, actions: np.ndarray,
+              frame_skip: int = 5) -> np.ndarray:
+  """The same as `rollout_mjx`, in MuJoCo C; qpos/qvel rows are copied into the leading state."""
+  n, steps, _ = actions.shape
+  data = mujoco.MjData(model)
+  out = np.zeros((n, steps, 3))
+  torso = model.body("torso").id
+  for i in range(n):
+    mujoco.mj_resetData(model, data)
+    data.qpos[: qpos.shape[1]] = qpos[i]
+    data.qvel[: qvel.shape[1]] = qvel[i]
+    mujoco.mj_forward(model, data)
+    for t in range(steps):
+      data.ctrl[:] = actions[i, t]
+      mujoco.mj_step(model, data, nstep=frame_skip)
+      out[i, t] = data.xpos[torso]
+  return out
+
+
+def compare(name: str, key: jax.Array, n: int = 64, steps: int = 100, **overrides):
+  """Torso trajectories of `name` (MJX, with `overrides`) and of the reference, same inputs."""
+  from envs import make
+  env = make(name, **overrides)
+  states, actions = random_inputs(env, key, n, steps)
+  mjx_pos = rollout_mjx(env, states, actions)
+  ref = reference_model(env)
+  ref_skip = round(env.dt / ref.opt.timestep)  # same control period, reference timestep
+  c_pos = rollout_c(ref, np.asarray(states.data.qpos), np.asarray(states.data.qvel),
+                    np.asarray(actions, dtype=np.float64), ref_skip)
+  return mjx_pos, c_pos

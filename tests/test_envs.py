@@ -1,0 +1,241 @@
+"""Known states, the env API, walls, blocks and the chasm, on the MJX models `envs.make` builds."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import envs
+
+KEY = jax.random.PRNGKey(0)
+STEPS = 50  # every rollout below has this length, so each env compiles one rollout
+
+
+class Sim:
+  """An env with its jitted reset, place and fixed-length rollout, compiled once per test module."""
+
+  def __init__(self, name, **overrides):
+    self.env = env = envs.make(name, **overrides)
+    self.reset = jax.jit(env.reset)
+
+    def rollout(state, action, xfrc):
+      state = state.replace(data=state.data.replace(xfrc_applied=xfrc))
+      def body(s, _):
+        s = env.step(s, action)
+        return s, env.position(s)
+      return jax.lax.scan(body, state, None, length=STEPS)
+    self._rollout = jax.jit(rollout)
+
+    def place(state, qpos):
+      return state.replace(data=envs.env.mjx.forward(env.mjx_model, state.data.replace(qpos=qpos)))
+    self._place = jax.jit(place)
+
+  def run(self, state, action=None, force=None):
+    """STEPS control steps with a fixed action and fixed external forces {body: (fx, fy, fz)}."""
+    xfrc = np.zeros((self.env.mj_model.nbody, 6), np.float32)
+    for name, f in (force or {}).items():
+      xfrc[self.env.mj_model.body(name).id, :3] = f
+    action = jnp.zeros(self.env.action_size) if action is None else action
+    return self._rollout(state, action, jnp.asarray(xfrc))
+
+  def place(self, state, xyz, block_qpos=None):
+    """Moves the robot (and the block's slide joints) and recomputes the derived quantities."""
+    qpos = state.data.qpos.at[: len(xyz)].set(jnp.asarray(xyz))
+    if block_qpos is not None:
+      qpos = qpos.at[-len(block_qpos):].set(jnp.asarray(block_qpos))
+    return self._place(state, qpos)
+
+
+_SIMS = {}
+
+
+def sim(name) -> Sim:
+  if name not in _SIMS:
+    _SIMS[name] = Sim(name)
+  return _SIMS[name]
+
+
+# --- the API -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name,obs,act,goal", [
+    ("antmaze", 30, 8, 2), ("antpush", 30, 8, 2), ("antfall", 30, 8, 3), ("pointmaze", 5, 2, 2)])
+def test_sizes(name, obs, act, goal):
+  s = sim(name)
+  env = s.env
+  assert (env.observation_size, env.action_size, env.goal_size) == (obs, act, goal)
+  assert env.dt == pytest.approx(0.1)
+  assert env.mj_model.opt.timestep == pytest.approx(0.02)
+  state = s.reset(KEY)
+  assert state.obs.shape == (obs,)
+  assert set(state.info) >= {"goal", "distance", "success", "step"}
+
+
+def test_unknown_names_list_what_exists():
+  with pytest.raises(ValueError, match=r"unknown env 'antmase'.*'antfall', 'antmaze'"):
+    envs.make("antmase")
+  with pytest.raises(ValueError, match=r"unknown env override.*'frame_skp'.*allowed:.*frame_skip"):
+    envs.make("antmaze", frame_skp=4)
+  with pytest.raises(ValueError, match=r"integrator=3: expected str"):
+    envs.make("antmaze", integrator=3)
+  with pytest.raises(ValueError, match=r"multi_goal.*antmaze.*allowed for: \['antfall', 'antpush'\]"):
+    envs.make("antmaze", multi_goal=True)
+  with pytest.raises(ValueError, match=r"mode='test'; allowed: 'train', 'eval'"):
+    envs.make("antmaze", mode="test")
+
+
+def test_start_and_observation_layout():
+  s = sim("antmaze")
+  state = s.reset(KEY)
+  qpos, qvel = state.data.qpos, state.data.qvel
+  np.testing.assert_allclose(qpos[:2], 0.0, atol=0.1)  # start (0, 0), U(-0.1, 0.1) noise
+  assert abs(float(qpos[2]) - 0.75) <= 0.1
+  np.testing.assert_allclose(jnp.linalg.norm(qpos[3:7]), 1.0, rtol=1e-6)
+  np.testing.assert_array_equal(state.obs[:15], qpos[:15])
+  np.testing.assert_array_equal(state.obs[15:29], qvel[:14])
+  assert float(state.obs[29]) == 0.0
+  state = s.run(state)[0]
+  np.testing.assert_array_equal(state.obs[:15], state.data.qpos[:15])
+  np.testing.assert_array_equal(state.obs[15:29], state.data.qvel[:14])
+  assert float(state.obs[29]) == pytest.approx(0.001 * STEPS)
+  assert int(state.info["step"]) == STEPS
+
+
+def test_fall_starts_on_the_platform():
+  state = sim("antfall").reset(KEY)
+  assert abs(float(state.data.qpos[2]) - 4.75) <= 0.1
+
+
+def test_reward_success_and_episode_end():
+  s = sim("antmaze")
+  state = s.reset(KEY)
+  state = state.replace(info={**state.info, "goal": jnp.array([3.0, 3.5])})
+  state, _ = s.run(state)
+  dist = float(jnp.linalg.norm(state.data.qpos[:2] - jnp.array([3.0, 3.5])))
+  assert float(state.reward) == pytest.approx(-dist, rel=1e-5)
+  assert float(state.info["distance"]) == pytest.approx(dist, rel=1e-5)
+  assert bool(state.info["success"]) and dist < 5.0  # the ant barely moves from (0, 0)
+  far, _ = s.run(state.replace(info={**state.info, "goal": jnp.array([16.0, 16.0])}))
+  assert not bool(far.info["success"]) and float(far.reward) < -20
+  assert not bool(state.done)
+  ended, _ = s.run(state.replace(info={**state.info, "step": jnp.int32(500 - STEPS)}))
+  assert bool(ended.done) and int(ended.info["step"]) == 500
+
+
+def test_goals_and_start_noise_resampled_every_reset():
+  s = sim("antmaze")
+  states = jax.vmap(s.reset)(jax.random.split(KEY, 64))
+  goals = np.asarray(states.info["goal"])
+  assert len(np.unique(goals[:, 0])) == 64
+  assert goals.min() >= -4 and goals.max() <= 20  # uniform in [-4, 20]^2
+  assert goals[:, 0].std() > 5 and goals[:, 1].std() > 5
+  assert len(np.unique(np.asarray(states.data.qpos[:, 7]))) == 64
+  assert len(np.unique(np.asarray(states.data.qvel[:, 0]))) == 64
+  pstates = jax.vmap(sim("antpush").reset)(jax.random.split(KEY, 4))
+  np.testing.assert_array_equal(pstates.info["goal"], np.tile([0.0, 19.0], (4, 1)))
+  assert len(np.unique(np.asarray(pstates.data.qpos[:, 0]))) == 4
+  np.testing.assert_array_equal(pstates.data.qpos[:, -2:], 0.0)  # the block starts exactly
+
+
+def test_eval_mode_and_multi_goals():
+  env = envs.make("antmaze", mode="eval")
+  assert env.eval_goal_names == ("16,0", "16,16", "0,16")
+  goals = np.asarray(jax.vmap(env.sample_goal)(jax.random.split(KEY, 32)))
+  assert {tuple(g) for g in goals} == {(16.0, 0.0), (16.0, 16.0), (0.0, 16.0)}
+  fall = envs.make("antfall", mode="eval")
+  np.testing.assert_array_equal(fall.sample_goal(KEY), [0.0, 27.0, 4.5])
+  multi = envs.make("antfall", multi_goal=True)
+  g = np.asarray(jax.vmap(multi.sample_goal)(jax.random.split(KEY, 16)))
+  assert g.std(0).min() > 1 and (g >= [-4, -4, 0]).all() and (g <= [12, 28, 5]).all()
+
+
+def test_actions_are_clipped_to_the_control_range():
+  s = sim("antmaze")
+  state = s.reset(KEY)
+  a, _ = s.run(state, action=jnp.full(8, 300.0))
+  b, _ = s.run(state, action=jnp.full(8, 30.0))
+  np.testing.assert_array_equal(a.data.ctrl, jnp.full(8, 30.0))
+  np.testing.assert_allclose(a.data.qpos, b.data.qpos)
+
+
+# --- walls, block, chasm -------------------------------------------------------------------------
+
+@pytest.mark.parametrize("start,force,axis,wall", [
+    ((8.0, 0.0), (0.0, 12.0, 0.0), 1, 4.0),  # the U's inner wall (its y = 4 face)
+    ((-1.0, 0.0), (-12.0, 0.0, 0.0), 0, -4.0),  # the outer wall behind the start
+    ((16.0, 8.0), (12.0, 0.0, 0.0), 0, 20.0),  # the outer wall at x = 20
+])
+def test_walls_hold_the_ant(start, force, axis, wall):
+  s = sim("antmaze")
+  state = s.place(s.reset(KEY), start)
+  # 12 N on a 0.9 kg ant for 5 s rams it into the wall at several body lengths per second.
+  final, pos = s.run(state, force={"torso": force})
+  sign = np.sign(force[axis])
+  depth = np.asarray(pos[:, axis]) * sign - wall * sign  # torso centre past the wall face
+  assert depth.max() > -1.3  # it did reach the wall (only legs can be in between)
+  # The centre never enters the wall cell; the sphere (r 0.25) sinks at most 0.15 into it while
+  # it is rammed (MuJoCo contacts are soft) and rests no deeper than 0.05.
+  assert depth.max() < -0.25 + 0.15
+  assert depth[-10:].max() < -0.25 + 0.05
+  assert np.isfinite(np.asarray(final.data.qpos)).all()
+
+
+def test_walls_hold_the_point_mass():
+  s = sim("pointmaze")
+  state = s.place(s.reset(KEY), [8.0, 0.0])
+  # Full speed (10 units/s) into the inner wall, then into the outer one; same bounds as the ant.
+  _, pos = s.run(state, action=jnp.array([0.0, 1.0]))
+  assert float(pos[:, 1].max()) < 4.0 - 0.5 + 0.15 and float(pos[-10:, 1].max()) < 4.0 - 0.5 + 0.05
+  _, pos = s.run(state, action=jnp.array([1.0, 0.0]))
+  assert float(pos[-1, 0]) > 18.0
+  assert float(pos[:, 0].max()) < 20 - 0.5 + 0.15 and float(pos[-10:, 0].max()) < 20 - 0.5 + 0.05
+
+
+def test_push_block_moves_only_when_pushed():
+  s = sim("antpush")
+  state = s.reset(KEY)
+  # Left alone it only settles out of the contact margin (0.02) with the wall corners it is
+  # flush with, as in MuJoCo C; an ant moving by itself away from it does not move it either.
+  still, _ = s.run(state)
+  np.testing.assert_allclose(still.data.qpos[-2:], 0.0, atol=0.03)
+  random = jax.random.uniform(KEY, (8,), minval=-30, maxval=30)
+  wiggle, _ = s.run(state, action=random)
+  np.testing.assert_allclose(wiggle.data.qpos[-2:], still.data.qpos[-2:], atol=1e-3)
+  # Ant just below the block (which spans y in [4, 12]); pushed in +y it shoves the block on.
+  near = s.place(state, [0.0, 2.5])
+  pushed, _ = s.run(near, force={"torso": (0.0, 12.0, 0.0)})
+  assert float(pushed.data.qpos[-1]) > 1.0  # the block's y slide
+  assert abs(float(pushed.data.qpos[-2])) < 0.5  # hardly any x motion
+
+
+def test_fall_block_bridges_the_chasm():
+  s = sim("antfall")
+  state = s.reset(KEY)
+  # Shove the block (not the ant) in +y: it slides to its limit over the chasm ...
+  shoved, _ = s.run(state, force={"block": (0.0, 2.0, 0.0)})
+  assert float(shoved.data.qpos[-2]) == pytest.approx(8.0, abs=0.2)
+  # ... and once let go, drops by 4: its top is now level with the platform (z 4).
+  final, _ = s.run(shoved)
+  block_y, block_z = (float(v) for v in final.data.qpos[-2:])
+  assert block_y == pytest.approx(8.0, abs=0.2)
+  assert block_z == pytest.approx(-4.0, abs=0.05)
+  # Pushed gently, or not at all, it stays on the platform.
+  for force in (None, {"block": (0.0, 0.05, 0.0)}):
+    kept, _ = s.run(state, force=force)
+    assert abs(float(kept.data.qpos[-2])) < 0.05 and abs(float(kept.data.qpos[-1])) < 0.05
+  _, pos = s.run(s.place(final, [8.0, 16.0, 4.75]))  # an ant on the bridge stands on it
+  assert float(pos[:, 2].min()) > 4.3
+  _, pos = s.run(s.place(state, [0.0, 16.0, 4.75]))  # without the block, it falls to the floor
+  assert float(pos[-1, 2]) < 1.0
+  _, pos = s.run(state)  # and on the platform it does not
+  assert float(pos[:, 2].min()) > 4.3
+
+
+def test_vmap_matches_single_envs():
+  s = sim("antmaze")
+  keys = jax.random.split(KEY, 3)
+  step = jax.jit(s.env.step)
+  acts = jax.random.uniform(KEY, (3, 8), minval=-30, maxval=30)
+  batched = jax.jit(jax.vmap(s.env.step))(jax.vmap(s.reset)(keys), acts)
+  for i in range(3):
+    one = step(s.reset(keys[i]), acts[i])
+    np.testing.assert_allclose(batched.obs[i], one.obs, rtol=1e-4, atol=1e-5)
