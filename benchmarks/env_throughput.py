@@ -84,8 +84,8 @@ def main() -> None:
   for name in args.tasks.split(","):
     env = envs.make(name)
     xml = build_xml(env.task, env.config.physics)
-    c1 = c_rate(xml, env.config.frame_skip, args.c_steps, 1)
-    call = c_rate(xml, env.config.frame_skip, args.c_steps, cores)
+    c1 = c_rate(xml, env.frame_skip, args.c_steps, 1)
+    call = c_rate(xml, env.frame_skip, args.c_steps, cores)
     for b in [int(x) for x in args.batches.split(",")]:
       rate, comp = mjx_rate(env, b, args.steps)
       print(f"{name:<10} {b:>5} {rate:>12.0f} {comp:>9.1f} {c1:>9.0f} {call:>11.0f} "

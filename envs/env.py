@@ -40,10 +40,13 @@ class State:
 MJX_PHYSICS = Physics(
     layout="pairs", integrator="Euler", iterations=3, ls_iterations=4, max_contact_points=8,
     wall_geoms="torso_ankles")
-# A movable block (Push, Fall) weighs 1e-3 of the ant and rests on stiff box contacts: Newton
-# needs more iterations before the ant's contacts converge too, and box-box adds 4 contacts.
+# A movable block (Push, Fall) makes every contact stiffer (solimp 0.995), and Euler at 0.02 s
+# then lets the ant jitter: 8 % more torso path than the reference in 10 s. Euler at 0.01 s, with
+# the contact time constant MuJoCo uses at 0.02 s (0.04), matches it. The block (1e-3 of the
+# ant's mass, on stiff box contacts) needs more Newton iterations, and box-box adds 4 contacts.
 MJX_BLOCK_PHYSICS = dataclasses.replace(
-    MJX_PHYSICS, iterations=6, ls_iterations=6, max_contact_points=12)
+    MJX_PHYSICS, timestep=0.01, solref_timeconst=0.04, iterations=6, ls_iterations=4,
+    max_contact_points=12)
 # SPEC §1.1 as HIRO builds it: RK4 at 0.02 s, one box per cell, every ant geom colliding.
 REFERENCE_PHYSICS = Physics()
 
@@ -53,7 +56,7 @@ class EnvConfig:
   """Everything `envs.make` can override. Physics fields are given flat (e.g. integrator="RK4")."""
 
   physics: Physics | None = None  # None: the task's MJX default (`default_physics`)
-  frame_skip: int = 5  # physics steps per control step (0.1 s)
+  control_dt: float = 0.1  # seconds per control step: 5 physics steps at SPEC's 0.02 s
   episode_length: int = 500
   success_radius: float = 5.0
   multi_goal: bool = False  # SPEC §1.4 "multi" training goals for antpush / antfall
@@ -75,6 +78,11 @@ class MazeEnv:
       raise ValueError(f"mode={config.mode!r}; allowed: 'train', 'eval'")
     if config.physics is None:
       config = dataclasses.replace(config, physics=default_physics(task))
+    skip = config.control_dt / config.physics.timestep
+    if config.control_dt <= 0 or abs(skip - round(skip)) > 1e-6:
+      raise ValueError(f"control_dt={config.control_dt} must be a positive multiple of "
+                       f"timestep={config.physics.timestep}")
+    self.frame_skip = int(round(skip))
     self.task, self.config = task, config
     self.mj_model = mujoco.MjModel.from_xml_string(build_xml(task, config.physics))
     self.mjx_model = mjx.put_model(self.mj_model)
@@ -102,7 +110,7 @@ class MazeEnv:
 
   @property
   def dt(self) -> float:
-    return self.mj_model.opt.timestep * self.config.frame_skip
+    return self.mj_model.opt.timestep * self.frame_skip
 
   @property
   def action_low(self) -> jax.Array:
@@ -148,7 +156,7 @@ class MazeEnv:
     ctrl = jnp.clip(action, self.action_low, self.action_high)
     data = state.data.replace(ctrl=ctrl)
     data = jax.lax.fori_loop(
-        0, self.config.frame_skip, lambda _, d: mjx.step(self.mjx_model, d), data)
+        0, self.frame_skip, lambda _, d: mjx.step(self.mjx_model, d), data)
     step = state.info["step"] + 1
     goal = state.info["goal"]
     dist = self._distance(data, goal)

@@ -35,13 +35,16 @@ class Physics:
   iterations: int = 100
   ls_iterations: int = 50
   layout: str = "reference"  # "reference" or "pairs" (see module docstring)
-  # With layout="pairs": which ant geoms collide with boxes and boundary planes (walls,
-  # platforms, the block); the floor plane always takes every geom. "torso_ankles": the hip and
+  # With layout="pairs": which ant geoms collide with the floor, walls, platforms and the block.
+  # "torso_ankles": the hip and
   # thigh capsules lie inside the convex hull of the torso sphere and the ankle capsules, so
   # against a flat face one of those is always at least as deep (docs/deviations.md). "all":
   # every ant geom, as in the reference.
   wall_geoms: str = "torso_ankles"
   max_contact_points: int = -1  # MJX: keep only the N deepest contacts (-1: all)
+  # solref time constant of contacts and joint limits. MuJoCo raises it to 2 x timestep, so at
+  # SPEC's 0.02 s the 0.02 acts as 0.04: with a smaller timestep, 0.04 keeps the same contacts.
+  solref_timeconst: float = 0.02
 
 
 def _fmt(v) -> str:
@@ -271,7 +274,7 @@ def build_xml(task: Task, physics: Physics = Physics()) -> str:
     def pair(a, b, grown=False):  # grown: a box grown by BOX_MARGIN takes the margin's place
       pairs.append(f'<pair geom1="{a}" geom2="{b}"' + (' margin="0"/>' if grown else "/>"))
     if task.robot == "ant":  # the point mass slides on the floor without a z dof
-      for g in rgeoms:
+      for g in wall_side:
         pair("floor", g)
     for plane in ("bound_xmin", "bound_xmax", "bound_ymin", "bound_ymax"):
       for g in wall_side:
@@ -296,6 +299,7 @@ def build_xml(task: Task, physics: Physics = Physics()) -> str:
                 f'data="{physics.max_contact_points}"/></custom>')
 
   xmin, xmax, ymin, ymax = bounds
+  tc = physics.solref_timeconst
   return f"""<mujoco model="{task.name}">
   <compiler angle="degree" coordinate="local" inertiafromgeom="true"/>
   <option timestep="{physics.timestep:g}" integrator="{physics.integrator}"
@@ -303,11 +307,11 @@ def build_xml(task: Task, physics: Physics = Physics()) -> str:
   <size memory="8M"/>
   {custom}
   <default>
-    <joint armature="1" damping="1" limited="true"/>
-    <geom condim="3" conaffinity="0" margin="0.01" friction="1 0.5 0.5" solref="0.02 1"
+    <joint armature="1" damping="1" limited="true" solreflimit="{tc:g} 1"/>
+    <geom condim="3" conaffinity="0" margin="0.01" friction="1 0.5 0.5" solref="{tc:g} 1"
           solimp="{solimp}" density="5" rgba="0.8 0.6 0.4 1"/>
     <!-- explicit pairs get exactly what MuJoCo computes for these geoms dynamically -->
-    <pair condim="3" margin="0.02" friction="1 1 0.5 0.5 0.5" solref="0.02 1" solimp="{solimp}"/>
+    <pair condim="3" margin="0.02" friction="1 1 0.5 0.5 0.5" solref="{tc:g} 1" solimp="{solimp}"/>
   </default>
   <visual>
     <global offwidth="640" offheight="640"/>

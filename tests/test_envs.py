@@ -64,7 +64,7 @@ def test_sizes(name, obs, act, goal):
   env = s.env
   assert (env.observation_size, env.action_size, env.goal_size) == (obs, act, goal)
   assert env.dt == pytest.approx(0.1)
-  assert env.mj_model.opt.timestep == pytest.approx(0.02)
+  assert env.frame_skip * env.mj_model.opt.timestep == pytest.approx(0.1)
   state = s.reset(KEY)
   assert state.obs.shape == (obs,)
   assert set(state.info) >= {"goal", "distance", "success", "step"}
@@ -73,8 +73,10 @@ def test_sizes(name, obs, act, goal):
 def test_unknown_names_list_what_exists():
   with pytest.raises(ValueError, match=r"unknown env 'antmase'.*'antfall', 'antmaze'"):
     envs.make("antmase")
-  with pytest.raises(ValueError, match=r"unknown env override.*'frame_skp'.*allowed:.*frame_skip"):
-    envs.make("antmaze", frame_skp=4)
+  with pytest.raises(ValueError, match=r"unknown env override.*'control_dtt'.*allowed:.*control_dt"):
+    envs.make("antmaze", control_dtt=0.1)
+  with pytest.raises(ValueError, match=r"control_dt=0.05 must be a positive multiple of timestep=0.03"):
+    envs.make("antmaze", control_dt=0.05, timestep=0.03)
   with pytest.raises(ValueError, match=r"integrator=3: expected str"):
     envs.make("antmaze", integrator=3)
   with pytest.raises(ValueError, match=r"multi_goal.*antmaze.*allowed for: \['antfall', 'antpush'\]"):

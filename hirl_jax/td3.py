@@ -1,0 +1,98 @@
+"""TD3 (Fujimoto et al., 2018) as pure functions, plus the 300-300 networks of SPEC §2.
+
+Each loss is a function of arrays and params that other JAX code can import and call.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import optax
+
+
+class MLP(nn.Module):
+  hidden: Sequence[int] = (300, 300)
+  out: int = 1
+
+  @nn.compact
+  def __call__(self, x):
+    for h in self.hidden:
+      x = nn.relu(nn.Dense(h)(x))
+    return nn.Dense(self.out)(x)
+
+
+class Actor(nn.Module):
+  """Deterministic policy pi(s) = low + (tanh(f(s)) + 1) (high - low) / 2."""
+
+  action_size: int
+  hidden: Sequence[int] = (300, 300)
+
+  @nn.compact
+  def __call__(self, obs, low, high):
+    a = jnp.tanh(MLP(self.hidden, self.action_size)(obs))
+    return low + (a + 1.0) * 0.5 * (high - low)
+
+
+class TwinCritic(nn.Module):
+  """Q1(s, a), Q2(s, a): two independent MLPs on [s, a]."""
+
+  hidden: Sequence[int] = (300, 300)
+
+  @nn.compact
+  def __call__(self, obs, action):
+    x = jnp.concatenate([obs, action], axis=-1)
+    q1 = MLP(self.hidden, 1, name="q1")(x)[..., 0]
+    q2 = MLP(self.hidden, 1, name="q2")(x)[..., 0]
+    return q1, q2
+
+
+def target_policy_action(mean_action: jax.Array, key: jax.Array, noise_std, noise_clip,
+                         low: jax.Array, high: jax.Array) -> jax.Array:
+  """Target policy smoothing: a' = clip(pi'(s') + clip(eps, -c, c), low, high), eps ~ N(0, sigma^2).
+
+  Noise in the action's own (absolute) units, as SPEC §2 gives it: sigma 0.2, c 0.5.
+  """
+  eps = jnp.clip(noise_std * jax.random.normal(key, mean_action.shape), -noise_clip, noise_clip)
+  return jnp.clip(mean_action + eps, low, high)
+
+
+def td_target(reward: jax.Array, discount: jax.Array, next_q1: jax.Array, next_q2: jax.Array,
+              gamma) -> jax.Array:
+  """Clipped double-Q target: y = r + gamma * d * min(Q1'(s', a'), Q2'(s', a')).
+
+  `discount` is 0 at terminal states and 1 otherwise (a time limit is not terminal).
+  """
+  return reward + gamma * discount * jnp.minimum(next_q1, next_q2)
+
+
+def critic_loss(q1: jax.Array, q2: jax.Array, target: jax.Array, kind: str = "mse") -> jax.Array:
+  """Twin-critic TD loss: mean over the batch of l(Q1 - y) + l(Q2 - y), y held fixed.
+
+  l is 1/2 x^2 ("mse") or the Huber loss with delta 1 ("huber", HIRO's choice).
+  """
+  y = jax.lax.stop_gradient(target)
+  if kind == "mse":
+    f = lambda d: 0.5 * jnp.square(d)
+  elif kind == "huber":
+    f = lambda d: optax.huber_loss(d, delta=1.0)
+  else:
+    raise ValueError(f"critic_loss kind={kind!r}; allowed: 'mse', 'huber'")
+  return jnp.mean(f(q1 - y) + f(q2 - y))
+
+
+def actor_loss(q1_of_policy: jax.Array) -> jax.Array:
+  """Deterministic policy gradient objective: -mean Q1(s, pi(s))."""
+  return -jnp.mean(q1_of_policy)
+
+
+def soft_update(target, online, tau):
+  """Polyak averaging of target networks: theta' <- tau theta + (1 - tau) theta'."""
+  return jax.tree.map(lambda t, o: (1.0 - tau) * t + tau * o, target, online)
+
+
+def exploration_action(mean_action: jax.Array, key: jax.Array, noise_std, low, high) -> jax.Array:
+  """Gaussian exploration in absolute units (SPEC: sigma 1.0), clipped to the action box."""
+  return jnp.clip(mean_action + noise_std * jax.random.normal(key, mean_action.shape), low, high)
