@@ -6,6 +6,7 @@ Times one jitted step (insert 128 transitions, sample 100) at capacities from 1e
 the buffer donated so XLA updates it in place, as it is inside the trainer's scan.
 """
 
+import functools
 import time
 
 import jax
@@ -18,17 +19,16 @@ ITEM = {"obs": jnp.zeros(30), "action": jnp.zeros(8), "reward": jnp.zeros(()),
 
 
 def cost_us(capacity: int, reps: int = 200) -> float:
-  buf = buffer_init(ITEM, capacity)
   items = jax.tree.map(lambda x: jnp.ones((128,) + x.shape), ITEM)
 
-  @jax.jit
+  @functools.partial(jax.jit, donate_argnums=0)
   def many(buf, key):
     def body(carry, k):
       b = buffer_add(carry, items)
       return b, buffer_sample(b, k, 100)["reward"].sum()
     return jax.lax.scan(body, buf, jax.random.split(key, reps))
 
-  jax.block_until_ready(many(buf, jax.random.PRNGKey(0)))
+  buf, _ = jax.block_until_ready(many(buffer_init(ITEM, capacity), jax.random.PRNGKey(0)))
   t0 = time.perf_counter()
   jax.block_until_ready(many(buf, jax.random.PRNGKey(1)))
   return (time.perf_counter() - t0) / reps * 1e6

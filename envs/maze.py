@@ -45,6 +45,7 @@ class Physics:
   # solref time constant of contacts and joint limits. MuJoCo raises it to 2 x timestep, so at
   # SPEC's 0.02 s the 0.02 acts as 0.04: with a smaller timestep, 0.04 keeps the same contacts.
   solref_timeconst: float = 0.02
+  eulerdamp: bool = True  # Euler: joint damping implicit (MuJoCo's default) or explicit
 
 
 def _fmt(v) -> str:
@@ -303,7 +304,9 @@ def build_xml(task: Task, physics: Physics = Physics()) -> str:
   return f"""<mujoco model="{task.name}">
   <compiler angle="degree" coordinate="local" inertiafromgeom="true"/>
   <option timestep="{physics.timestep:g}" integrator="{physics.integrator}"
-          iterations="{physics.iterations}" ls_iterations="{physics.ls_iterations}"/>
+          iterations="{physics.iterations}" ls_iterations="{physics.ls_iterations}">
+    <flag eulerdamp="{"enable" if physics.eulerdamp else "disable"}"/>
+  </option>
   <size memory="8M"/>
   {custom}
   <default>
