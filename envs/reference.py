@@ -8,6 +8,7 @@ from __future__ import annotations
 import jax
 import mujoco
 import numpy as np
+from scipy import stats
 
 from envs.env import REFERENCE_PHYSICS, MazeEnv
 from envs.maze import build_xml
@@ -67,3 +68,32 @@ def compare(name: str, key: jax.Array, n: int = 64, steps: int = 100, **override
   c_pos = rollout_c(ref, np.asarray(states.data.qpos), np.asarray(states.data.qvel),
                     np.asarray(actions, dtype=np.float64), ref_skip)
   return mjx_pos, c_pos
+
+
+ALPHA, HEIGHT_TOL = 0.01, 0.03  # tests/test_faithful.py explains both
+
+
+def summary_stats(pos: np.ndarray) -> dict:
+  """Per-rollout statistics of torso trajectories (n, steps, 3), and the overall mean height."""
+  return {"displacement": np.linalg.norm(pos[:, -1, :2] - pos[:, 0, :2], axis=1),
+          "path length": np.linalg.norm(np.diff(pos[:, :, :2], axis=1), axis=2).sum(1),
+          "final height": pos[:, -1, 2], "mean height": pos[:, :, 2].mean()}
+
+
+def agreement(a: np.ndarray, b: np.ndarray) -> dict:
+  """KS p-values of the per-rollout statistics, and the mean heights, of `a` against `b`."""
+  sa, sb = summary_stats(a), summary_stats(b)
+  out = {k: stats.ks_2samp(sa[k], sb[k]).pvalue
+         for k in ("displacement", "path length", "final height")}
+  out["mean height"] = (float(sa["mean height"]), float(sb["mean height"]))
+  return out
+
+
+def disagreements(a: np.ndarray, b: np.ndarray) -> list[str]:
+  """Why trajectories `a` and `b` do not look like the same physics; [] if they do."""
+  agr = agreement(a, b)
+  out = [f"{k}: KS p={p:.4f}" for k, p in agr.items() if k != "mean height" and p < ALPHA]
+  ha, hb = agr["mean height"]
+  if abs(ha - hb) > HEIGHT_TOL:
+    out.append(f"mean height {ha:.3f} vs {hb:.3f}")
+  return out

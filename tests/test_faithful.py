@@ -22,31 +22,12 @@ distributions:
 import jax
 import numpy as np
 import pytest
-from scipy import stats
 
 import envs
-from envs.reference import random_inputs, reference_model, rollout_c, rollout_mjx
+from envs.reference import (disagreements, random_inputs, reference_model, rollout_c,
+                            rollout_mjx, summary_stats)
 
-N, STEPS, ALPHA, HEIGHT_TOL = 64, 100, 0.01, 0.03
-
-
-def _stats(pos):
-  return {"displacement": np.linalg.norm(pos[:, -1, :2] - pos[:, 0, :2], axis=1),
-          "path length": np.linalg.norm(np.diff(pos[:, :, :2], axis=1), axis=2).sum(1),
-          "final height": pos[:, -1, 2], "mean height": pos[:, :, 2].mean()}
-
-
-def disagreements(a, b) -> list[str]:
-  """Why trajectories `a` and `b` (n, steps, 3) do not look like the same physics; [] if they do."""
-  sa, sb = _stats(a), _stats(b)
-  out = []
-  for k in ("displacement", "path length", "final height"):
-    p = stats.ks_2samp(sa[k], sb[k]).pvalue
-    if p < ALPHA:
-      out.append(f"{k}: KS p={p:.4f} (means {sa[k].mean():.3f} vs {sb[k].mean():.3f})")
-  if abs(sa["mean height"] - sb["mean height"]) > HEIGHT_TOL:
-    out.append(f"mean height {sa['mean height']:.3f} vs {sb['mean height']:.3f}")
-  return out
+N, STEPS = 64, 100
 
 
 @pytest.fixture(scope="module", params=["antmaze", "antpush", "antfall"])
@@ -68,7 +49,7 @@ def test_mjx_model_matches_reference(rollouts):
 
 def test_ant_moved_and_stayed_up(rollouts):
   """Guards the comparison against a trivial pass: the ant moves and does not sink or fly off."""
-  s = _stats(rollouts["mjx"])
+  s = summary_stats(rollouts["mjx"])
   assert s["displacement"].mean() > 0.3
   floor = 4.0 if rollouts["name"] == "antfall" else 0.0
   assert 0.4 < s["mean height"] - floor < 0.75

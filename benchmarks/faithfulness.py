@@ -1,0 +1,38 @@
+"""Prints how closely each MJX task follows the MuJoCo C reference (what tests/test_faithful.py
+asserts): KS p-values of displacement, path length and final height over 64 random-action
+rollouts of 100 steps, and the mean torso heights.
+
+    python benchmarks/faithfulness.py [antmaze,antpush,antfall] [override=value ...]
+
+e.g. `python benchmarks/faithfulness.py antpush timestep=0.02 solref_timeconst=0.02` shows what
+the 0.02 s step does to Push.
+"""
+
+import ast
+import sys
+
+import jax
+import numpy as np
+
+import envs
+from envs.reference import agreement, random_inputs, reference_model, rollout_c, rollout_mjx
+
+
+def main(argv):
+  names = (argv[0] if argv and "=" not in argv[0] else "antmaze,antpush,antfall").split(",")
+  overrides = {k: ast.literal_eval(v) for k, v in (a.split("=", 1) for a in argv if "=" in a)}
+  print(f"{'task':<9} {'disp p':>7} {'path p':>7} {'height p':>8} {'mean z mjx':>10} {'mean z C':>9}")
+  for name in names:
+    env = envs.make(name, **overrides)
+    states, actions = random_inputs(env, jax.random.PRNGKey(1), 64, 100)
+    ref = reference_model(env)
+    c = rollout_c(ref, np.asarray(states.data.qpos), np.asarray(states.data.qvel),
+                  np.asarray(actions, np.float64), round(env.dt / ref.opt.timestep))
+    a = agreement(rollout_mjx(env, states, actions), c)
+    print(f"{name:<9} {a['displacement']:>7.3f} {a['path length']:>7.3f} "
+          f"{a['final height']:>8.3f} {a['mean height'][0]:>10.3f} {a['mean height'][1]:>9.3f}",
+          flush=True)
+
+
+if __name__ == "__main__":
+  main(sys.argv[1:])
