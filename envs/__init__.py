@@ -3,7 +3,8 @@
 `envs.make(name, **overrides)` builds one; `envs.TASKS` lists the tasks as data.
 """
 
-from envs.env import MJX_BLOCK_PHYSICS, MJX_PHYSICS, REFERENCE_PHYSICS, EnvConfig, MazeEnv, State, default_physics, make_config
+from envs.env import (MJX_BLOCK_PHYSICS, MJX_PHYSICS, REFERENCE_PHYSICS, EnvConfig, MazeEnv,
+                      State, default_physics, make_config)
 from envs.maze import Physics, build_xml
 from envs.tasks import TASKS, Task
 

@@ -90,7 +90,6 @@ class MazeEnv:
     # The robot is built first, so its qpos/qvel lead the state vectors; the block's follow.
     self._robot_nq = 15 if task.robot == "ant" else 2
     self._robot_nv = 14 if task.robot == "ant" else 2
-    self._obs_nq, self._obs_nv = self._robot_nq, self._robot_nv
     self._ctrl_range = jnp.asarray(self.mj_model.actuator_ctrlrange)
     self.eval_goal_names = task.eval_goal_names
     self.eval_goals = jnp.asarray([g for _, g in task.eval_goals], dtype=jnp.float32)
@@ -98,7 +97,7 @@ class MazeEnv:
   # MjxEnv-style attributes ------------------------------------------------------------------
   @property
   def observation_size(self) -> int:
-    return self._obs_nq + self._obs_nv + 1
+    return self._robot_nq + self._robot_nv + 1
 
   @property
   def action_size(self) -> int:
@@ -168,7 +167,7 @@ class MazeEnv:
 
   def _obs(self, data: mjx.Data, step: jax.Array) -> jax.Array:
     # SPEC §1.2: qpos[0:15], qvel[0:14], step x 0.001; the block's pose is not observed.
-    return jnp.concatenate([data.qpos[: self._obs_nq], data.qvel[: self._obs_nv],
+    return jnp.concatenate([data.qpos[: self._robot_nq], data.qvel[: self._robot_nv],
                             (0.001 * step)[None].astype(data.qpos.dtype)])
 
   def _distance(self, data: mjx.Data, goal: jax.Array) -> jax.Array:
