@@ -12,10 +12,8 @@ import ast
 import sys
 
 import jax
-import numpy as np
 
-import envs
-from envs.reference import agreement, random_inputs, reference_model, rollout_c, rollout_mjx
+from envs.reference import agreement, compare
 
 
 def main(argv):
@@ -23,12 +21,7 @@ def main(argv):
   overrides = {k: ast.literal_eval(v) for k, v in (a.split("=", 1) for a in argv if "=" in a)}
   print(f"{'task':<9} {'disp p':>7} {'path p':>7} {'height p':>8} {'mean z mjx':>10} {'mean z C':>9}")
   for name in names:
-    env = envs.make(name, **overrides)
-    states, actions = random_inputs(env, jax.random.PRNGKey(1), 64, 100)
-    ref = reference_model(env)
-    c = rollout_c(ref, np.asarray(states.data.qpos), np.asarray(states.data.qvel),
-                  np.asarray(actions, np.float64), round(env.dt / ref.opt.timestep))
-    a = agreement(rollout_mjx(env, states, actions), c)
+    a = agreement(*compare(name, jax.random.PRNGKey(1), **overrides))
     print(f"{name:<9} {a['displacement']:>7.3f} {a['path length']:>7.3f} "
           f"{a['final height']:>8.3f} {a['mean height'][0]:>10.3f} {a['mean height'][1]:>9.3f}",
           flush=True)
