@@ -8,7 +8,7 @@ export PYOPENGL_PLATFORM ?= osmesa
 export JAX_COMPILATION_CACHE_DIR ?= $(CURDIR)/.jax_cache
 export JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS ?= 1
 
-.PHONY: install test run bench pictures clean
+.PHONY: install test run demo bench pictures clean
 
 install: $(STAMP)
 
@@ -24,13 +24,17 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 test: install
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=15
 
 run: install
+	$(BIN)/python experiments/run.py env=pointmaze algo=hiro seeds=2 steps=48000 eval_every=4000 out=runs/demo
+
+demo: install
 	$(BIN)/python experiments/demo.py
 
 bench: install
 	$(BIN)/python benchmarks/env_throughput.py
+	$(BIN)/python benchmarks/train_throughput.py
 
 pictures: install
 	$(BIN)/python experiments/pictures.py

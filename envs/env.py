@@ -132,6 +132,16 @@ class MazeEnv:
 
   def reset(self, key: jax.Array, goal: jax.Array | None = None) -> State:
     """Fresh start noise and a fresh goal (or `goal`, e.g. one of `eval_goals`) on every call."""
+    return self._reset(key, goal, forward=True)
+
+  def reset_lazy(self, key: jax.Array, goal: jax.Array | None = None) -> State:
+    """`reset` without `mjx.forward`: the same qpos, qvel, obs and info, but the derived fields
+    of `data` (xpos, contacts, ...) are not computed. `step` recomputes them first, so the
+    trajectory is the same as after `reset`; the trainer uses this to compile one physics
+    pipeline less per call site."""
+    return self._reset(key, goal, forward=False)
+
+  def _reset(self, key, goal, forward: bool) -> State:
     k_goal, k_pos, k_vel = jax.random.split(key, 3)
     nq, nv = self._robot_nq, self._robot_nv
     qpos = jnp.asarray(self.mj_model.qpos0)
@@ -141,7 +151,9 @@ class MazeEnv:
       qpos = qpos.at[3:7].set(qpos[3:7] / jnp.linalg.norm(qpos[3:7]))
     qvel = jnp.zeros(self.mj_model.nv).at[:nv].set(
         self.config.reset_qvel_noise * jax.random.normal(k_vel, (nv,)))
-    data = mjx.forward(self.mjx_model, self._data0.replace(qpos=qpos, qvel=qvel))
+    data = self._data0.replace(qpos=qpos, qvel=qvel)
+    if forward:
+      data = mjx.forward(self.mjx_model, data)
     goal = self.sample_goal(k_goal) if goal is None else jnp.asarray(goal, dtype=jnp.float32)
     step = jnp.zeros((), jnp.int32)
     dist = self._distance(data, goal)

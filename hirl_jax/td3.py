@@ -37,15 +37,19 @@ class Actor(nn.Module):
 
 
 class TwinCritic(nn.Module):
-  """Q1(s, a), Q2(s, a): two independent MLPs on [s, a]."""
+  """Q1(s, a), Q2(s, a): two independent MLPs on [s, a]. With `bound` = H the outputs are
+  -H sigmoid(f), i.e. in [-H, 0] (HAC's bounded critic)."""
 
   hidden: Sequence[int] = (300, 300)
+  bound: float | None = None
 
   @nn.compact
   def __call__(self, obs, action):
     x = jnp.concatenate([obs, action], axis=-1)
     q1 = MLP(self.hidden, 1, name="q1")(x)[..., 0]
     q2 = MLP(self.hidden, 1, name="q2")(x)[..., 0]
+    if self.bound is not None:
+      q1, q2 = -self.bound * nn.sigmoid(q1), -self.bound * nn.sigmoid(q2)
     return q1, q2
 
 

@@ -1,0 +1,207 @@
+"""Trainer throughput: env steps/s with all updates, update FLOP/s against a measured matmul peak,
+cold compile time and peak memory.
+
+    python benchmarks/train_throughput.py [--envs antmaze,pointmaze] [--seeds 1,10]
+        [--iters 20] [--algo hiro,hirl] [--set key=value ...] [--rss] [--no-compile]
+
+For each task and seed count it times `iters` training iterations (collection and every update
+the paper's schedule owes, no evaluation) inside one jitted scan, then the updates alone, and
+counts the updates' matmul FLOPs analytically (forward 2 m n k; a backward pass twice that, or
+once when only the input gradient is needed). The peer figures, measured in the same run:
+a 1024^3 f32 matmul (the machine's practical peak), the same-shape matmul chain the updates
+run (batch 100 through 300 x 300 layers), and --seeds 10 against 10 x 1 seed.
+`--rss` reruns each case in a fresh process and reports its peak RSS. Each algorithm after the
+first is also reported as a cost ratio against the first (HiRL against HIRO by default). HiRL
+is timed in its student phase (its costliest: the student's updates run beside the high
+level's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import envs  # noqa: E402
+from hirl_jax.train import Hyper, TrainConfig, config_for_algo, make_train  # noqa: E402
+
+# Task settings for the benchmark: each task's runner config (experiments/configs/env).
+TASK_CFG = {
+    "antmaze": dict(env={}, train={}, hyper=Hyper()),
+    "pointmaze": dict(env={"episode_length": 100},
+                      train=dict(num_envs=4, update_ratio=0.5, hidden_lo=(128, 128),
+                                 hidden_hi=(128, 128)), hyper=None),
+}
+
+
+def mlp_flops(sizes):
+  return sum(2 * a * b for a, b in zip(sizes[:-1], sizes[1:]))
+
+
+def update_flops(tr) -> float:
+  """Matmul FLOPs of one iteration's updates (per seed)."""
+  cfg, b = tr.cfg, tr.cfg.batch_size
+
+  def level(nets, n_critic):
+    a = mlp_flops([nets.obs_size, *nets.hidden, nets.action_size])
+    c = mlp_flops([nets.obs_size + nets.action_size, *nets.hidden, 1])
+    critic_step = b * (a + 2 * c + 3 * 2 * c)  # target actor, target twins, online twins fwd+bwd
+    actor_step = b * (3 * a + 2 * c)  # actor fwd+bwd, Q1 fwd + input gradient
+    return n_critic * critic_step + n_critic // cfg.policy_delay * actor_step, a
+
+  lo, a_lo = level(tr.lo_nets, tr.n_lo_updates)
+  total = lo
+  if cfg.hierarchical:
+    hi, _ = level(tr.hi_nets, tr.n_hi_updates)
+    relabel = tr.n_hi_updates * b * 10 * cfg.c * a_lo if cfg.relabel else 0
+    total += hi + relabel
+  return float(total)
+
+
+def timed(fn, *args, reps=3, donated=False):
+  """Best wall time of `reps` calls. With `donated`, fn takes and returns the one state, which
+  is threaded through the calls (as the runner does), so only one copy is ever alive."""
+  out = jax.block_until_ready(fn(*args))
+  best = float("inf")
+  for _ in range(reps):
+    if donated:
+      args = (out,) + args[1:]
+    t = time.perf_counter()
+    out = jax.block_until_ready(fn(*args))
+    best = min(best, time.perf_counter() - t)
+  return best, out
+
+
+def matmul_peaks():
+  x = jnp.ones((1024, 1024), jnp.float32)
+  t, _ = timed(jax.jit(lambda a: a @ a), x, reps=10)
+  big = 2 * 1024 ** 3 / t
+  h, w = jnp.ones((100, 300)), jnp.ones((300, 300)) * 1e-3
+  chain = jax.jit(lambda h, w: jax.lax.fori_loop(0, 200, lambda i, h: jnp.maximum(h @ w, 0), h))
+  t, _ = timed(chain, h, w, reps=5)
+  small = 200 * 2 * 100 * 300 * 300 / t
+  return big, small
+
+
+def build(task, algo, sets):
+  spec = TASK_CFG[task]
+  env = envs.make(task, **spec["env"])
+  kw = dict(spec["train"])
+  for s in sets:
+    k, v = s.split("=", 1)
+    kw[k] = type(getattr(TrainConfig(), k))(json.loads(v)) if not isinstance(
+        getattr(TrainConfig(), k), tuple) else tuple(json.loads(v))
+  steps = 2 * 10 * kw.get("num_envs", 1)
+  cfg = config_for_algo(algo, total_steps=steps, eval_every=steps, eval_episodes=1,
+                        warmup_steps=0, **kw)
+  hyper = spec["hyper"] or Hyper()
+  return env, make_train(env, cfg), hyper
+
+
+def run_case(task, algo, seeds, iters, sets):
+  env, tr, hyper = build(task, algo, sets)
+  keys = jax.random.split(jax.random.PRNGKey(0), seeds)
+  init = jax.jit(jax.vmap(tr.init, in_axes=(0, None)))
+  st = init(keys, hyper)
+
+  def train_iters(st):
+    its = jnp.arange(iters)
+    return jax.lax.scan(jax.vmap(tr.iteration, in_axes=(0, None)), st, its)[0]
+
+  def updates_only(st):
+    def body(s, k):
+      s2, _ = jax.vmap(lambda s, k: tr._update(s, k, tr.cfg.t_init))(s, jax.random.split(k, seeds))
+      return s2, None
+    return jax.lax.scan(body, st, jax.random.split(jax.random.PRNGKey(1), iters))[0]
+
+  f_train = jax.jit(train_iters, donate_argnums=0)
+  t0 = time.perf_counter()
+  f_train = f_train.lower(st).compile()
+  compile_s = time.perf_counter() - t0
+  st = f_train(st)  # fills the buffers a little
+  t_train, st = timed(f_train, st, donated=True)
+  t_upd, _ = timed(jax.jit(updates_only, donate_argnums=0), st, donated=True)
+  steps = iters * tr.cfg.steps_per_iter
+  return dict(task=task, seeds=seeds, sps_per_seed=steps / t_train,
+              flops=update_flops(tr) * iters * seeds / t_upd, upd_frac=t_upd / t_train,
+              compile_s=compile_s, rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+
+
+def cold_compile(task, algo, seeds, sets):
+  """Compile time of the whole `train` program, vmapped over seeds, with no cache."""
+  jax.config.update("jax_enable_compilation_cache", False)
+  env, tr, hyper = build(task, algo, sets)
+  keys = jax.random.split(jax.random.PRNGKey(0), seeds)
+  t = time.perf_counter()
+  jax.jit(jax.vmap(tr.train, in_axes=(0, None))).lower(keys, hyper).compile()
+  return time.perf_counter() - t
+
+
+def main():
+  p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  p.add_argument("--envs", default="antmaze,pointmaze")
+  p.add_argument("--seeds", default="1,10")
+  p.add_argument("--iters", type=int, default=20)
+  p.add_argument("--algo", default="hiro,hirl", help="comma-separated; the first is the peer")
+  p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value")
+  p.add_argument("--rss", action="store_true", help="peak RSS per case, each in a fresh process")
+  p.add_argument("--no-compile", action="store_true", help="skip the cold-compile figures")
+  p.add_argument("--case", help=argparse.SUPPRESS)  # internal: one case as JSON, for --rss
+  a = p.parse_args()
+  if a.case:
+    c = json.loads(a.case)
+    print(json.dumps(run_case(c["task"], c["algo"], c["seeds"], a.iters, a.set)))
+    return
+  algos = a.algo.split(",")
+  big, small = matmul_peaks()
+  print(f"matmul peak (1024^3 f32): {big / 1e9:.1f} GFLOP/s; "
+        f"batch-100 300x300 chain: {small / 1e9:.1f} GFLOP/s ({small / big:.0%} of peak)")
+  print(f"{'task':10s} {'algo':6s} {'seeds':>5s} {'env steps/s/seed':>16s} {'updates GFLOP/s':>15s} "
+        f"{'% peak':>6s} {'% chain':>7s} {'upd share':>9s} {'compile s':>9s} {'RSS MB':>7s}")
+  for task in a.envs.split(","):
+    res = {}
+    for algo in algos:
+      for seeds in (int(s) for s in a.seeds.split(",")):
+        if a.rss:
+          case = json.dumps({"task": task, "algo": algo, "seeds": seeds})
+          cmd = [sys.executable, __file__, "--case", case, "--iters", str(a.iters)]
+          cmd += sum((["--set", s] for s in a.set), [])
+          r = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True)
+                         .stdout.strip().splitlines()[-1])
+        else:
+          r = run_case(task, algo, seeds, a.iters, a.set)
+        res[algo, seeds] = r
+        print(f"{task:10s} {algo:6s} {seeds:5d} {r['sps_per_seed']:16.1f} "
+              f"{r['flops'] / 1e9:15.1f} {r['flops'] / big:6.0%} {r['flops'] / small:7.0%} "
+              f"{r['upd_frac']:9.0%} {r['compile_s']:9.1f} "
+              f"{r['rss_mb'] if a.rss else float('nan'):7.0f}", flush=True)
+        one = res.get((algo, 1))
+        if seeds > 1 and one:
+          # 10 runs of 1 seed on this machine take 10x one run's time: compare total env steps/s
+          print(f"{'':10s} {algo}: {seeds} seeds vmapped vs {seeds} runs of 1 seed: "
+                f"{r['sps_per_seed'] * seeds / one['sps_per_seed']:.2f}x the total env steps/s")
+    for algo in algos[1:]:
+      for seeds in (int(s) for s in a.seeds.split(",")):
+        peer, r = res[algos[0], seeds], res[algo, seeds]
+        print(f"{task}: {algo} costs {peer['sps_per_seed'] / r['sps_per_seed']:.2f}x "
+              f"{algos[0]}'s time per env step at {seeds} seed(s)")
+  if not a.no_compile:
+    for task in a.envs.split(","):
+      s = int(a.seeds.split(",")[0])
+      print(f"cold compile of the whole train program, {task}, {algos[0]}, {s} seed(s): "
+            f"{cold_compile(task, algos[0], s, a.set):.1f} s")
+
+
+if __name__ == "__main__":
+  main()

@@ -1,0 +1,51 @@
+# The runner's base config: SPEC §2 (HIRO) values. `env=` and `algo=` pick a file from env/ and
+# algo/, which override what they need; any key below can be overridden as path=value.
+defaults:
+  - _self_
+  - env: pointmaze
+  - algo: hiro
+
+seeds: 1  # seeds run vmapped in one program
+seed: 0  # seed i uses PRNGKey(seed) split into `seeds` keys
+steps: 1000000  # env steps per seed (rounded up to whole eval blocks)
+eval_every: 50000  # env steps per seed between evaluations (SPEC §1.4: 50,000)
+eval_episodes: 50  # noise-free episodes per eval goal (SPEC §1.4: 50)
+out: null  # results folder; default runs/<env>-<algo>
+
+train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
+  num_envs: 1
+  warmup_steps: 2500
+  c: 10
+  batch_size: 100
+  buffer_size: 200000
+  hidden_lo: [300, 300]
+  hidden_hi: [300, 300]
+  critic_loss: huber
+  goal_space: full
+  update_ratio: 1.0
+  policy_delay: 2
+  segments_per_iter: 2
+  relabel: true
+  # HiRL (docs/hirl-defaults.md)
+  t_init: 200000
+  t_student: 100000
+  multi_policy: true
+  recent_window: 10000
+  merge_targets: true
+
+hyper:  # hirl_jax.train.Hyper (numeric leaves; vmappable)
+  high_reward_scale: 0.1
+  alpha_pi: 0.5
+  alpha_q_max: 1.0
+  beta_start: 0.5
+  beta_end: 0.1
+  p_threshold: 0.5
+  hac_threshold: 1.0
+  hac_test_prob: 0.3
+  her_ratio: 0.5
+  lo: {actor_lr: 1.0e-4, critic_lr: 1.0e-3, gamma: 0.99, tau: 0.005, policy_noise: 0.2,
+       noise_clip: 0.5, explore_noise: 1.0}
+  hi: {actor_lr: 1.0e-4, critic_lr: 1.0e-3, gamma: 0.99, tau: 0.005, policy_noise: 0.2,
+       noise_clip: 0.5, explore_noise: 1.0}
+
+env_overrides: {}  # passed to envs.make, e.g. env_overrides.episode_length=100

@@ -1,0 +1,93 @@
+"""HAC (SPEC §4): hindsight action and goal transitions, subgoal testing, bounded critics."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import envs
+from hirl_jax import hac
+from hirl_jax.train import Hyper, config_for_algo, make_train
+
+DIMS = jnp.arange(2)
+LIM = jnp.array([10.0, 10.0])
+
+
+def test_hindsight_low_on_a_hand_built_step():
+  s, s2 = jnp.array([[0.0, 0.0, 9.0]]), jnp.array([[1.0, 0.0, 9.0]])
+  g, g2, r, d = hac.hindsight_low(s, s2, jnp.array([[3.0, 0.0, 5.0]]), DIMS, 1.0)
+  np.testing.assert_allclose(g, [[3.0, 0.0]])
+  np.testing.assert_allclose(g2, [[2.0, 0.0]])
+  assert float(r[0]) == -1.0 and float(d[0]) == 1.0  # 2 away: missed, not terminal
+  g, g2, r, d = hac.hindsight_low(s, s2, s2, DIMS, 1.0)  # the goal "reach where you got"
+  np.testing.assert_allclose(g2, [[0.0, 0.0]])
+  assert float(r[0]) == 0.0 and float(d[0]) == 0.0
+
+
+def test_high_transition_hindsight_action_and_penalty():
+  s0 = jnp.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+  s1 = jnp.array([[4.0, 3.0], [30.0, 0.0], [1.0, 1.0]])
+  g = jnp.array([[9.0, 9.0], [9.0, 9.0], [9.0, 9.0]])
+  task_goal = jnp.array([[4.0, 3.0], [50.0, 0.0], [50.0, 0.0]])
+  penalty = jnp.array([False, False, True])
+  a, r, d = hac.high_transition(s0, s1, g, task_goal, LIM, DIMS, DIMS, 5.0, 10, penalty)
+  np.testing.assert_allclose(a[0], [4.0, 3.0])  # the offset achieved replaces the subgoal
+  assert float(r[0]) == 0.0 and float(d[0]) == 0.0  # task goal reached: terminal
+  np.testing.assert_allclose(a[1], [10.0, 0.0])  # achieved 30, clipped to the goal limit
+  assert float(r[1]) == -1.0 and float(d[1]) == 1.0
+  np.testing.assert_allclose(a[2], [9.0, 9.0])  # a missed test keeps its subgoal ...
+  assert float(r[2]) == -10.0 and float(d[2]) == 0.0  # ... with penalty -H, terminal
+
+
+def test_future_index_stays_in_the_same_env_and_attempt():
+  rows = jnp.array([5, 5, 5, 98] * 250)
+  left = jnp.array([0, 3, 3, 2] * 250)
+  fut = np.asarray(hac.future_index(jax.random.PRNGKey(0), rows, left, 4, 100))
+  steps = ((fut - np.asarray(rows)) % 100) // 4
+  assert ((fut - np.asarray(rows)) % 4 == 0).all()
+  assert (steps <= np.asarray(left)).all() and steps.max() == 3
+
+
+def _trainer(**kw):
+  env = envs.make("pointmaze", episode_length=100)
+  cfg = config_for_algo("hac", **{**dict(
+      total_steps=1_600, eval_every=800, warmup_steps=400, eval_episodes=2, batch_size=64,
+      buffer_size=2_000, hidden_lo=(32, 32), hidden_hi=(32, 32), num_envs=2,
+      update_ratio=0.5), **kw})
+  return make_train(env, cfg)
+
+
+def test_hac_batches_from_collected_segments():
+  tr = _trainer()
+  st = jax.jit(tr.init)(jax.random.PRNGKey(1), Hyper(her_ratio=1.0, hac_test_prob=1.0))
+  seg = jax.jit(lambda s, k: tr._segment(s, k, False)[0])
+  for i in range(3):
+    st = seg(st, jax.random.PRNGKey(i))
+  lo = jax.tree.map(np.asarray, st.lo_buf.data)
+  b = jax.jit(tr._hac_low_batch)(st, jax.random.PRNGKey(7))
+  # her_ratio 1: every goal is s2[j] - s[i] for a step j >= i of the same env and segment
+  n, c = 2, 10
+  for k in range(64):
+    s_in = np.asarray(b.obs[k, :5])
+    g = np.asarray(b.obs[k, 5:])
+    i = int(np.nonzero((np.abs(lo["a"][:60] - np.asarray(b.action[k])).sum(1) == 0))[0][0])
+    base, step = i - (i % (n * c)), (i % (n * c)) // n
+    later = [base + j * n + i % n for j in range(step, c)]
+    assert any(np.allclose(lo["s2"][j, :2] - lo["s"][i, :2], g, atol=1e-5) for j in later)
+    assert s_in[0] == 0.0 and s_in[1] == 0.0  # the low level still has its x, y zeroed
+  assert set(np.unique(np.asarray(b.reward))) <= {0.0, -1.0}
+  hb = jax.jit(tr._hac_high_batch)(st, jax.random.PRNGKey(8))
+  r, d = np.asarray(hb.reward), np.asarray(hb.discount)
+  assert set(np.unique(r)) <= {0.0, -1.0, -10.0} and (d[r == -10.0] == 0).all()
+  assert (r == -10.0).any()  # every subgoal was tested; the untrained low level misses some
+
+
+def test_hac_trains_with_bounded_critics():
+  tr = _trainer()
+  st, m = jax.jit(tr.train)(jax.random.PRNGKey(2))
+  for k, v in m.items():
+    assert np.isfinite(np.asarray(v)).all(), k
+  b = tr._hac_high_batch(st, jax.random.PRNGKey(3))
+  q1, q2 = tr.hi_nets.q(st.hi.critic, b.obs, b.action)
+  h = 100 // 10
+  assert float(jnp.min(q1)) >= -h and float(jnp.max(q1)) <= 0.0
+  assert st.hi.critic_target is not None and tr.hi_nets.use_targets is False

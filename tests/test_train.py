@@ -1,0 +1,169 @@
+"""The jitted trainer: flat TD3 and HIRO learning, vmap over seeds, sharding, validation."""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import envs
+from envs.pendulum import Pendulum
+from hirl_jax.agent import TD3Hyper
+from hirl_jax.buffer import buffer_sample
+from hirl_jax.train import Hyper, TrainConfig, config_for_algo, make_train, stack_hypers
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# Point maze at a CI budget: 100-step episodes (the point crosses the maze in ~50), 4 envs per
+# seed, half the paper's updates per env step, 128-128 networks, action noise scaled to [-1, 1].
+POINT_CFG = dict(num_envs=4, eval_episodes=10, hidden_lo=(128, 128), hidden_hi=(128, 128),
+                 update_ratio=0.5)
+POINT_HYPER = Hyper(lo=TD3Hyper(explore_noise=0.2))
+
+
+def point_env():
+  return envs.make("pointmaze", episode_length=100)
+
+
+def test_td3_learns_pendulum():
+  """Flat TD3 (the same TD3 code) swings the pendulum up: Pendulum-v1's known level is about
+  -150 to -200 return; a random policy gets about -1,200."""
+  cfg = TrainConfig(algo="td3", total_steps=12_000, eval_every=2_000, eval_episodes=10,
+                    warmup_steps=1_000, hidden_lo=(256, 256), critic_loss="mse",
+                    buffer_size=50_000)
+  # TD3's usual Pendulum settings: noises scaled to the +-2 torque (0.1 and 0.2 of it).
+  hyper = Hyper(lo=TD3Hyper(actor_lr=1e-3, explore_noise=0.2, policy_noise=0.4, noise_clip=1.0))
+  trainer = make_train(Pendulum(), cfg)
+  _, m = jax.jit(trainer.train)(jax.random.PRNGKey(0), hyper)
+  ret = np.asarray(m["return"])[:, 0]
+  assert ret[0] < -700, ret  # first evaluation, right after the warm-up: not learned yet
+  assert ret[-2:].mean() > -250, ret
+
+
+def test_hiro_learns_pointmaze():
+  """HIRO on the point U-maze: success >= 0.8 on the (16, 16) eval goal, around the first
+  corner, in at least 3 of the last 5 evaluations of a 48k-step run. In a 4-seed run of 60k
+  steps every seed got there by 36k; one dipped to 0 for one evaluation (TD3's usual
+  instability), hence 3 of 5. (Eval goal (0, 16), behind the U's wall, is not learned at this
+  budget.)"""
+  env = point_env()
+  cfg = TrainConfig(total_steps=48_000, eval_every=4_000, **POINT_CFG)
+  _, m = jax.jit(make_train(env, cfg).train)(jax.random.PRNGKey(0), POINT_HYPER)
+  succ = np.asarray(m["success"])  # (blocks, goals)
+  g = env.eval_goal_names.index("16,16")
+  assert succ[0, g] == 0.0, succ[:, g]  # random subgoals do not get there
+  assert (succ[-5:, g] >= 0.8).sum() >= 3, succ[:, g]
+  for k in ("lo_critic", "lo_actor", "hi_critic", "hi_actor"):
+    assert np.isfinite(np.asarray(m[k])).all()
+
+
+def _tiny(algo="hiro"):
+  env = point_env()
+  cfg = config_for_algo(algo, total_steps=1_600, eval_every=800, warmup_steps=400,
+                        eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
+                        hidden_hi=(32, 32), num_envs=2, update_ratio=0.5)
+  return make_train(env, cfg)
+
+
+def test_vmap_over_seeds_equals_separate_runs():
+  trainer = _tiny()
+  keys = jax.random.split(jax.random.PRNGKey(1), 2)
+  train = jax.jit(trainer.train)
+  st_v, m_v = jax.jit(jax.vmap(trainer.train))(keys)
+  for i in range(2):
+    st_i, m_i = train(keys[i])
+    for a, b in zip(jax.tree.leaves(st_i.hi.actor), jax.tree.leaves(st_v.hi.actor)):
+      np.testing.assert_allclose(np.asarray(a), np.asarray(b[i]), rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(m_i["lo_critic"]), np.asarray(m_v["lo_critic"][i]),
+                               rtol=1e-4)
+  # and the seeds differ from each other
+  assert not np.allclose(np.asarray(m_v["lo_critic"][0]), np.asarray(m_v["lo_critic"][1]))
+
+
+def test_hyperparameters_vmap():
+  """Numeric hyperparameters are leaves: a learning-rate sweep runs as one vmapped program."""
+  trainer = _tiny()
+  hyper = stack_hypers([Hyper(lo=TD3Hyper(critic_lr=1e-3)), Hyper(lo=TD3Hyper(critic_lr=0.0))])
+  keys = jnp.stack([jax.random.PRNGKey(2)] * 2)
+  st0 = jax.vmap(trainer.init)(keys, hyper)
+  st, _ = jax.jit(jax.vmap(trainer.train))(keys, hyper)
+  # lr 0 leaves the low critic where it started; lr 1e-3 moves it
+  per_seed = [max(float(jnp.abs(a[i] - b[i]).max()) for a, b in
+                  zip(jax.tree.leaves(st.lo.critic), jax.tree.leaves(st0.lo.critic)))
+              for i in range(2)]
+  assert per_seed[0] > 1e-3 and per_seed[1] == 0.0, per_seed
+
+
+def test_sharded_seeds_equal_unsharded():
+  """The seed axis sharded over 2 (forced) CPU devices gives the unsharded run's result."""
+  code = textwrap.dedent("""
+    import jax, numpy as np
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+    sys_path = __import__("sys").path.insert(0, %r)
+    from tests.test_train import _tiny
+    assert len(jax.devices()) == 2, jax.devices()
+    trainer = _tiny()
+    keys = jax.random.split(jax.random.PRNGKey(3), 2)
+    run = jax.jit(jax.vmap(trainer.train))
+    _, m_ref = run(keys)
+    mesh = Mesh(np.array(jax.devices()), ("seed",))
+    keys_sh = jax.device_put(keys, NamedSharding(mesh, P("seed")))
+    _, m_sh = run(keys_sh)
+    assert len(m_sh["lo_critic"].sharding.device_set) == 2
+    for k in m_ref:
+      np.testing.assert_allclose(np.asarray(m_ref[k]), np.asarray(m_sh[k]), rtol=1e-4, atol=1e-6)
+    print("SHARDED_OK")
+  """ % ROOT)
+  env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2",
+         "PYTHONPATH": ROOT}
+  r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                     cwd=ROOT, timeout=900)
+  assert "SHARDED_OK" in r.stdout, r.stdout[-3000:] + r.stderr[-3000:]
+
+
+def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
+  on, off = _tiny("hiro"), _tiny("hiro_norelabel")
+  st, _ = jax.jit(on.train)(jax.random.PRNGKey(4))
+  rows = buffer_sample(st.hi_buf, jax.random.PRNGKey(5), 64)
+  b_off = off.high_batch(st, rows, jax.random.PRNGKey(6))
+  np.testing.assert_array_equal(np.asarray(b_off.action), np.asarray(rows["g"]))
+  b_on = on.high_batch(st, rows, jax.random.PRNGKey(6))
+  assert not np.allclose(np.asarray(b_on.action), np.asarray(rows["g"]))
+  # the high-level transition: s_t and s_{t+c} with the task goal, reward 0.1 x sum of rewards
+  np.testing.assert_array_equal(np.asarray(b_on.obs[:, :5]), np.asarray(rows["states"][:, 0]))
+  np.testing.assert_array_equal(np.asarray(b_on.next_obs[:, :5]),
+                                np.asarray(rows["states"][:, -1]))
+
+
+def test_collected_transitions_follow_hiro():
+  """Low rows carry the intrinsic reward and the goal transition; high rows hold c + 1 states
+  whose ends are the low rows' s and s', and the scaled sum of task rewards is negative."""
+  trainer = _tiny()
+  st = jax.jit(trainer.init)(jax.random.PRNGKey(7))
+  st = jax.jit(lambda s: trainer._segment(s, jax.random.PRNGKey(8), True)[0])(st)
+  lo, hi = st.lo_buf.data, st.hi_buf.data
+  n = 10 * 2
+  s, g, s2, g2 = (np.asarray(lo[k][:n]) for k in ("s", "g", "s2", "g2"))
+  np.testing.assert_allclose(g2, s[:, :2] + g - s2[:, :2], atol=1e-5)
+  np.testing.assert_allclose(np.asarray(lo["r"][:n]), -np.linalg.norm(g2, axis=1), atol=1e-5)
+  states = np.asarray(hi["states"][:2])  # (envs, c + 1, obs); low rows are (step, env)
+  np.testing.assert_allclose(states[:, 0], s[:2], atol=0)
+  np.testing.assert_allclose(states[:, -1], s2[-2:], atol=0)
+  np.testing.assert_allclose(np.asarray(hi["g"][:2]), g[:2], atol=0)
+  assert (np.asarray(hi["r"][:2]) < 0).all()
+  assert int(st.hi_buf.size) == 2 and int(st.lo_buf.size) == n
+
+
+@pytest.mark.parametrize("change, key", [
+    (dict(algo="nope"), "algo"), (dict(eval_every=810), "eval_every"),
+    (dict(batch_size=5000), "batch_size"), (dict(num_envs=0), "num_envs"),
+    (dict(goal_space="xyz"), "goal_space"), (dict(update_ratio=0.3), "update_ratio"),
+    (dict(c=7), "c")])
+def test_bad_config_names_the_key(change, key):
+  base = dict(total_steps=1_600, eval_every=800, num_envs=2, buffer_size=2_000)
+  with pytest.raises(ValueError, match=key):
+    make_train(point_env(), TrainConfig(**{**base, **change}))
