@@ -24,10 +24,11 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 test: install
-	$(BIN)/python -m pytest -q --durations=15
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --durations=15
 
 run: install
-	$(BIN)/python experiments/run.py env=pointmaze algo=hiro seeds=2 steps=48000 eval_every=4000 out=runs/demo
+	$(BIN)/python experiments/run.py env=pointmaze algo=hiro seeds=2 steps=48000 eval_every=4000 \
+	  out=runs/demo-$$(date +%Y%m%d-%H%M%S)
 
 demo: install
 	$(BIN)/python experiments/demo.py

@@ -3,10 +3,17 @@
 `envs.make(name, **overrides)` builds one; `envs.TASKS` lists the tasks as data.
 """
 
-from envs.env import (MJX_BLOCK_PHYSICS, MJX_PHYSICS, REFERENCE_PHYSICS, EnvConfig, MazeEnv,
-                      State, default_physics, make_config)
-from envs.maze import Physics, build_xml
-from envs.tasks import TASKS, Task
+import os
+
+# Rendering on a machine without a display: CPU OpenGL (osmesa) unless the user chose a backend.
+# MuJoCo reads this when it is first imported, so it is set before anything imports mujoco.
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+
+from envs.env import (MJX_BLOCK_PHYSICS, MJX_PHYSICS, REFERENCE_PHYSICS,  # noqa: E402
+                      EnvConfig, MazeEnv, State, default_physics, make_config)
+from envs.maze import Physics, build_xml  # noqa: E402
+from envs.tasks import TASKS, Task  # noqa: E402
 
 
 def make(name: str, **overrides) -> MazeEnv:

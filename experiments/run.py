@@ -8,22 +8,28 @@ any other key is a path in experiments/configs/config.yaml. The run goes block b
 block = `eval_every` env steps per seed, then an evaluation) through one compiled program, and
 rewrites these after every block, so a stopped run keeps what it had:
 
-  DIR/config.yaml    the resolved config
-  DIR/metrics.csv    one row per (step, seed, eval goal): success, any-step success, return,
-                     final distance, and the block's mean training losses
-  DIR/summary.json   {"final_success": {goal: [per seed]}, "best_success": {goal: [per seed]}}
+  DIR/config.yaml           the resolved config
+  DIR/metrics.csv           one row per (step, seed, eval goal): success, any-step success,
+                            return, final distance, and the block's mean training losses
+  DIR/summary.json          {"final_success": {goal: [per seed]}, "best_success": {...},
+                             "stats": mean, IQM and bootstrap 95 % CI of both across seeds}
+  DIR/learning_curves.png   success vs steps, mean and CI across seeds, a panel per eval goal
+  DIR/best_final.png        best and final success per seed
+  DIR/checkpoints/          orbax checkpoints every `checkpoint_every` evaluations
+
+`resume=true` continues a stopped run from its last checkpoint (the config must match). A
+fresh run refuses an `out` that already holds one, so nothing written is ever overwritten.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import json
 import os
 import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
 
@@ -42,13 +48,70 @@ def compose(overrides: list[str]):
   for o in overrides:
     if "=" not in o:
       raise UsageError(f"argument {o!r} is not key=value")
+    key, value = o.split("=", 1)
+    if key in ("env", "algo"):
+      allowed = sorted(f[:-5] for f in os.listdir(os.path.join(CONFIG_DIR, key))
+                       if f.endswith(".yaml"))
+      if value not in allowed:
+        raise UsageError(f"{key}={value!r}: allowed: {', '.join(allowed)}")
   try:
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base=None):
       cfg = hydra_compose("config", overrides=overrides)
     OmegaConf.resolve(cfg)
-  except (HydraException, OmegaConfBaseException) as e:
-    raise UsageError(str(e).strip().splitlines()[0]) from None
+  except (HydraException, OmegaConfBaseException, ValueError, TypeError) as e:
+    lines = str(e).strip().splitlines() or [type(e).__name__]
+    raise UsageError(lines[0]) from None
   return cfg
+
+
+def _typed(key, value, default):
+  """`value` as the type of `default` (int, float, bool, str or a tuple of ints), or a
+  UsageError naming the key, the value and the type wanted."""
+  def fail(want):
+    raise UsageError(f"{key}={value!r}: expected {want}")
+  if isinstance(default, bool):
+    if not isinstance(value, bool):
+      fail("true or false")
+    return value
+  if isinstance(default, int):
+    if isinstance(value, bool) or not isinstance(value, int):
+      fail("an integer")
+    return value
+  if isinstance(default, float):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+      fail("a number")
+    return float(value)
+  if isinstance(default, str):
+    if not isinstance(value, str):
+      fail("a string")
+    return value
+  if isinstance(default, tuple):
+    if not isinstance(value, (list, tuple)) or not value or not all(
+        isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in value):
+      fail("a list of positive integers, e.g. [300,300]")
+    return tuple(value)
+  return value
+
+
+def estimate_memory(trainer, hyper, seeds) -> tuple[float, float]:
+  """(estimated peak bytes, available bytes). The estimate is 1.5 x the vmapped train state
+  (buffers dominate; measured: 10 seeds of Ant Maze HIRO peak at 1.45x their 4.2 GB state)
+  plus 0.5 GB for the runtime; it comes from shapes alone, nothing is compiled."""
+  import jax
+  keys = jax.ShapeDtypeStruct((seeds, 2), jax.numpy.uint32)
+  shapes = jax.eval_shape(jax.vmap(trainer.init, in_axes=(0, None)), keys, hyper)
+  state = sum(x.size * x.dtype.itemsize for x in jax.tree.leaves(shapes))
+  avail = None
+  try:
+    with open("/proc/meminfo") as f:
+      for line in f:
+        if line.startswith("MemAvailable:"):
+          avail = int(line.split()[1]) * 1024
+  except OSError:
+    pass
+  if avail is None:
+    avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+  return 1.5 * state + 0.5e9, float(avail)
 
 
 def build(cfg):
@@ -65,11 +128,22 @@ def build(cfg):
       raise UsageError(f"{key}={v!r}: must be a positive integer")
     return v
 
-  for key in ("seeds", "steps", "eval_every", "eval_episodes"):
+  for key in ("seeds", "steps", "eval_every", "eval_episodes", "checkpoint_every",
+              "keep_checkpoints"):
     positive_int(key)
+  if not isinstance(cfg.resume, bool):
+    raise UsageError(f"resume={cfg.resume!r}: must be true or false")
   train_kw = OmegaConf.to_container(cfg.train)
-  for k in ("hidden_lo", "hidden_hi"):
-    train_kw[k] = tuple(train_kw[k])
+  hyper_kw = OmegaConf.to_container(cfg.hyper)
+  defaults = TrainConfig()
+  for k, v in train_kw.items():
+    train_kw[k] = _typed(f"train.{k}", v, getattr(defaults, k))
+  for level in ("lo", "hi"):
+    for k, v in hyper_kw[level].items():
+      hyper_kw[level][k] = _typed(f"hyper.{level}.{k}", v, 0.0)
+  for k, v in hyper_kw.items():
+    if k not in ("lo", "hi"):
+      hyper_kw[k] = _typed(f"hyper.{k}", v, 0.0)
   try:
     env = envs.make(cfg.env, **OmegaConf.to_container(cfg.env_overrides))
     tc = TrainConfig(algo=cfg.algo, total_steps=cfg.steps, eval_every=cfg.eval_every,
@@ -78,75 +152,135 @@ def build(cfg):
     blocks = -(-cfg.steps // cfg.eval_every)
     tc = dataclasses.replace(tc, total_steps=blocks * cfg.eval_every)
     trainer = make_train(env, tc)
-    hyper_kw = OmegaConf.to_container(cfg.hyper)
     hyper = Hyper(lo=TD3Hyper(**hyper_kw.pop("lo")), hi=TD3Hyper(**hyper_kw.pop("hi")),
                   **hyper_kw)
   except (ValueError, TypeError) as e:
     raise UsageError(str(e)) from None
+  need, have = estimate_memory(trainer, hyper, cfg.seeds)
+  if need > have:
+    raise UsageError(f"seeds={cfg.seeds}, train.buffer_size={tc.buffer_size}: estimated memory "
+                     f"{need / 1e9:.1f} GB exceeds the {have / 1e9:.1f} GB available "
+                     f"(fewer seeds or a smaller buffer)")
   return env, trainer, hyper, blocks
 
 
-def _write_csv(path, rows):
-  tmp = path + ".tmp"
-  with open(tmp, "w", newline="") as f:
-    w = csv.DictWriter(f, fieldnames=list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-  os.replace(tmp, path)
+def _config_text(cfg, keep_out: bool = True) -> str:
+  """The config as written to config.yaml (without `resume`; without `out` for comparing)."""
+  from omegaconf import OmegaConf
+  c = OmegaConf.to_container(cfg)
+  c.pop("resume", None)
+  if not keep_out:
+    c.pop("out", None)
+  return OmegaConf.to_yaml(c)
 
 
-def _write_json(path, obj):
-  tmp = path + ".tmp"
-  with open(tmp, "w") as f:
-    json.dump(obj, f, indent=2)
-  os.replace(tmp, path)
+def _same_config(path: str, cfg) -> bool:
+  from omegaconf import OmegaConf
+  old = OmegaConf.load(path)
+  old.pop("out", None)
+  return OmegaConf.to_yaml(old) == _config_text(cfg, keep_out=False)
 
 
-def summarize(rows, goal_names, seeds):
-  """final_success and best_success per eval goal, lists over seeds."""
-  final = {g: [0.0] * seeds for g in goal_names}
-  best = {g: [0.0] * seeds for g in goal_names}
-  last_step = max(r["step"] for r in rows)
-  for r in rows:
-    g, s = r["goal"], r["seed"]
-    best[g][s] = max(best[g][s], r["success"])
-    if r["step"] == last_step:
-      final[g][s] = r["success"]
-  return {"final_success": final, "best_success": best, "step": last_step}
+def prepare_out(cfg) -> str:
+  """The results folder, checked before anything is compiled (UsageError if unusable)."""
+  out = cfg.out or os.path.join("runs", f"{cfg.env}-{cfg.algo}")
+  cfg_path = os.path.join(out, "config.yaml")
+  ckpt = os.path.join(out, "checkpoints")
+  if cfg.resume:
+    if not os.path.exists(cfg_path):
+      raise UsageError(f"resume=true: out={out} holds no run (no config.yaml)")
+    if not _same_config(cfg_path, cfg):
+      raise UsageError(f"resume=true: out={out} was made with a different config; "
+                         f"resume with the same overrides, or pick another out")
+    if latest_checkpoint(ckpt) is None:
+      raise UsageError(f"resume=true: {ckpt} holds no complete checkpoint")
+    return out
+  if os.path.exists(os.path.join(out, "metrics.csv")) or os.path.exists(ckpt):
+    raise UsageError(f"out={out} already holds a run; pass resume=true to continue it, "
+                     f"or pick another out")
+  try:
+    os.makedirs(out, exist_ok=True)
+    probe = os.path.join(out, ".write_test")
+    with open(probe, "w") as f:
+      f.write("")
+    os.remove(probe)
+  except OSError as e:
+    raise UsageError(f"out={out} cannot be written: {e.strerror}") from None
+  return out
+
+
+def latest_checkpoint(path: str):
+  """The newest complete checkpoint's step in `path` (None if none). Orbax writes each into a
+  temporary folder and renames it when complete, so a save cut short is not listed."""
+  if not os.path.isdir(path):
+    return None
+  steps = [int(d) for d in os.listdir(path) if d.isdigit()
+           and os.path.isdir(os.path.join(path, d))]
+  return max(steps) if steps else None
+
+
+def to_checkpoint(state) -> dict:
+  """The state's leaves by index, without the zero-size ones (orbax cannot store those; some
+  mjx.Data fields are empty)."""
+  import jax
+  return {str(i): x for i, x in enumerate(jax.tree.leaves(state)) if x.size}
+
+
+def from_checkpoint(manager, step, abstract_state):
+  """Restores `to_checkpoint`'s dict into the structure of `abstract_state`."""
+  import jax
+  import jax.numpy as jnp
+  import orbax.checkpoint as ocp
+  leaves, treedef = jax.tree.flatten(abstract_state)
+  target = {str(i): x for i, x in enumerate(leaves) if x.size}
+  saved = manager.restore(step, args=ocp.args.StandardRestore(target))
+  return jax.tree.unflatten(treedef, [saved[str(i)] if x.size else jnp.zeros(x.shape, x.dtype)
+                                      for i, x in enumerate(leaves)])
 
 
 def main(argv: list[str]) -> int:
   try:
     cfg = compose(argv)
     env, trainer, hyper, blocks = build(cfg)
+    out = prepare_out(cfg)
   except UsageError as e:
     print(f"run.py: {e}", file=sys.stderr)
     return 2
   import jax
   import numpy as np
-  from omegaconf import OmegaConf
+  import orbax.checkpoint as ocp
   from tqdm import tqdm
 
-  out = cfg.out or os.path.join("runs", f"{cfg.env}-{cfg.algo}")
-  os.makedirs(out, exist_ok=True)
-  with open(os.path.join(out, "config.yaml"), "w") as f:
-    f.write(OmegaConf.to_yaml(cfg))
+  import results
 
   seeds = cfg.seeds
   keys = jax.random.split(jax.random.PRNGKey(cfg.seed), seeds)
   init = jax.jit(jax.vmap(trainer.init, in_axes=(0, None)))
   block = jax.jit(jax.vmap(trainer.block, in_axes=(0, None)), donate_argnums=0)
-  state = init(keys, hyper)
+  ckpt_dir = os.path.abspath(os.path.join(out, "checkpoints"))
+  manager = ocp.CheckpointManager(
+      ckpt_dir, options=ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints))
   names = list(env.eval_goal_names)
-  rows = []
-  bar = tqdm(total=blocks * cfg.eval_every, unit="step", desc=f"{cfg.env}/{cfg.algo}",
-             dynamic_ncols=True)
-  t_start = time.perf_counter()
-  for b in range(blocks):
+  rows, start = [], 0
+  if cfg.resume:
+    start = latest_checkpoint(ckpt_dir)
+    state = from_checkpoint(manager, start, jax.eval_shape(init, keys, hyper))
+    done_steps = start * cfg.eval_every
+    rows = [r for r in results.read_rows(os.path.join(out, "metrics.csv"))
+            if r["step"] <= done_steps]
+    print(f"resuming {out} from its checkpoint at {done_steps} env steps per seed")
+  else:
+    with open(os.path.join(out, "config.yaml"), "w") as f:
+      f.write(_config_text(cfg))
+    state = init(keys, hyper)
+  bar = tqdm(total=blocks * cfg.eval_every, initial=start * cfg.eval_every, unit="step",
+             desc=f"{cfg.env}/{cfg.algo}", dynamic_ncols=True)
+  t_start, steps_start = time.perf_counter(), start * cfg.eval_every
+  for b in range(start, blocks):
     state, m = block(state, np.int32(b))
     m = jax.device_get(m)
     step = int(m["steps"][0])
-    losses = {k: m[k] for k in m if k.endswith(("_critic", "_actor"))}
+    losses = {k: m[k] for k in m if k.endswith(("_critic", "_actor", "_subgoals"))}
     for s in range(seeds):
       for gi, g in enumerate(names):
         rows.append({"step": step, "seed": s, "goal": g,
@@ -155,17 +289,27 @@ def main(argv: list[str]) -> int:
                      "return": float(m["return"][s, gi]),
                      "final_distance": float(m["final_distance"][s, gi]),
                      **{k: float(v[s]) for k, v in losses.items()}})
-    _write_csv(os.path.join(out, "metrics.csv"), rows)
-    _write_json(os.path.join(out, "summary.json"), summarize(rows, names, seeds))
+    results.write_csv(os.path.join(out, "metrics.csv"), rows)
+    summary = results.summarize(rows, names, seeds)
+    results.write_json(os.path.join(out, "summary.json"), summary)
+    results.plot_learning_curves([(cfg.algo, rows)], os.path.join(out, "learning_curves.png"))
+    results.plot_best_final([(cfg.algo, summary)], os.path.join(out, "best_final.png"))
+    if (b + 1) % cfg.checkpoint_every == 0 or b + 1 == blocks:
+      manager.save(b + 1, args=ocp.args.StandardSave(to_checkpoint(state)))
+      manager.wait_until_finished()
     bar.update(cfg.eval_every)
-    rate = step * seeds / (time.perf_counter() - t_start)
+    rate = (step - steps_start) * seeds / (time.perf_counter() - t_start)
     bar.set_postfix({"env steps/s": f"{rate:.0f}",
                      **{g: f"{np.mean(m['success'][:, gi]):.2f}" for gi, g in enumerate(names)}})
   bar.close()
-  summary = summarize(rows, names, seeds)
+  manager.close()
+  summary = results.summarize(rows, names, seeds)
   for g in names:
-    print(f"{g}: final success {summary['final_success'][g]}, best {summary['best_success'][g]}")
-  print(f"results in {os.path.abspath(out)}/ (config.yaml, metrics.csv, summary.json)")
+    st = summary["stats"]["final_success"][g]
+    print(f"{g}: final success {summary['final_success'][g]} (mean {st['mean']:.2f}, 95% CI "
+          f"{st['ci95'][0]:.2f}-{st['ci95'][1]:.2f}), best {summary['best_success'][g]}")
+  print(f"results in {os.path.abspath(out)}/ (config.yaml, metrics.csv, summary.json, "
+        f"learning_curves.png, best_final.png, checkpoints/)")
   return 0
 
 

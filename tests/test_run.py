@@ -3,12 +3,15 @@
 import csv
 import json
 import os
+import shutil
 import sys
 
 import pytest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                                 "experiments"))
+import compare  # noqa: E402
+import render  # noqa: E402
 import run  # noqa: E402
 
 TINY = ["env=pointmaze", "seeds=2", "steps=1600", "eval_every=800", "eval_episodes=2",
@@ -16,24 +19,74 @@ TINY = ["env=pointmaze", "seeds=2", "steps=1600", "eval_every=800", "eval_episod
         "train.hidden_lo=[32,32]", "train.hidden_hi=[32,32]", "train.num_envs=2"]
 
 
-def test_tiny_run_writes_summary_and_metrics(tmp_path, capsys):
-  out = tmp_path / "run"
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+  out = tmp_path_factory.mktemp("runs") / "hiro"
   assert run.main(TINY + ["algo=hiro", f"out={out}"]) == 0
+  return out
+
+
+def test_tiny_run_writes_every_file(tiny_run):
+  out = tiny_run
   summary = json.loads((out / "summary.json").read_text())
   goals = ["16,0", "16,16", "0,16"]
   for key in ("final_success", "best_success"):
     assert sorted(summary[key]) == sorted(goals)
     for g in goals:
       assert len(summary[key][g]) == 2 and all(0.0 <= v <= 1.0 for v in summary[key][g])
+      st = summary["stats"][key][g]
+      assert st["ci95"][0] <= st["mean"] <= st["ci95"][1] and 0.0 <= st["iqm"] <= 1.0
   for g in goals:
     assert all(b >= f for b, f in zip(summary["best_success"][g], summary["final_success"][g]))
   with open(out / "metrics.csv") as f:
     rows = list(csv.DictReader(f))
   assert len(rows) == 2 * 2 * 3  # evaluations x seeds x goals
   assert {"step", "seed", "goal", "success", "any_success", "return", "lo_critic",
-          "hi_critic"} <= set(rows[0])
-  assert (out / "config.yaml").exists()
-  assert "results in" in capsys.readouterr().out
+          "hi_critic", "lo_actor", "hi_actor"} <= set(rows[0])
+  for f in ("config.yaml", "learning_curves.png", "best_final.png"):
+    assert (out / f).stat().st_size > 0, f
+  assert sorted(os.listdir(out / "checkpoints")) == ["1", "2"]
+
+
+def test_resume_continues_from_the_checkpoint(tiny_run, tmp_path, capsys):
+  """Drop the last checkpoint and mark the first evaluation's rows: resuming must keep those
+  rows (it restarts from checkpoint 1, not from scratch) and recompute the second evaluation
+  exactly as the uninterrupted run did."""
+  out = tmp_path / "copy"
+  shutil.copytree(tiny_run, out)
+  shutil.rmtree(out / "checkpoints" / "2")
+  with open(out / "metrics.csv") as f:
+    rows = list(csv.DictReader(f))
+  for r in rows:
+    if r["step"] == "800":
+      r["return"] = "12345.0"
+  with open(out / "metrics.csv", "w", newline="") as f:
+    w = csv.DictWriter(f, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+  assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true"]) == 0
+  assert "resuming" in capsys.readouterr().out
+  with open(out / "metrics.csv") as f:
+    new = list(csv.DictReader(f))
+  with open(tiny_run / "metrics.csv") as f:
+    ref = list(csv.DictReader(f))
+  assert [r["return"] for r in new if r["step"] == "800"] == ["12345.0"] * 6
+  assert [r for r in new if r["step"] == "1600"] == [r for r in ref if r["step"] == "1600"]
+  # a different config may not resume here, and a fresh run may not overwrite it
+  assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true", "seed=1"]) == 2
+  assert run.main(TINY + ["algo=hiro", f"out={out}"]) == 2
+  assert "already holds a run" in capsys.readouterr().err
+
+
+def test_compare_and_render_on_the_tiny_run(tiny_run, tmp_path, capsys):
+  assert compare.main([str(tiny_run), str(tiny_run), "--out", str(tmp_path / "cmp")]) == 0
+  table = capsys.readouterr().out
+  assert "hiro" in table and "16,16" in table
+  assert (tmp_path / "cmp" / "learning_curves.png").exists()
+  assert (tmp_path / "cmp" / "best_final.png").exists()
+  assert render.main([str(tiny_run), "--every", "10", "--size", "64"]) == 0
+  assert (tiny_run / "policy_16_0.gif").stat().st_size > 0
+  assert compare.main([str(tmp_path)]) == 2
 
 
 @pytest.mark.parametrize("args, words", [
@@ -41,9 +94,101 @@ def test_tiny_run_writes_summary_and_metrics(tmp_path, capsys):
     (["steps=0"], ["steps", "0"]), (["seeds=-2"], ["seeds", "-2"]),
     (["eval_every=801"], ["eval_every", "801"]), (["train.batch_size=5000",
                                                    "train.buffer_size=100"], ["batch_size"]),
-    (["notkeyvalue"], ["notkeyvalue"])])
+    (["notkeyvalue"], ["notkeyvalue"]), (["train.c=abc"], ["train.c", "abc", "integer"]),
+    (["hyper.lo.critic_lr=fast"], ["hyper.lo.critic_lr", "fast", "number"]),
+    (["train.hidden_lo=[0]"], ["train.hidden_lo"]), (["resume=maybe"], ["resume"]),
+    (["train.relabel=3"], ["train.relabel", "true or false"]),
+    (["train.goal_space=xyz"], ["goal_space", "xyz"]),
+    (["seeds=100000", "train.buffer_size=200000"], ["estimated memory", "GB available"]),
+    (["resume=true"], ["resume", "no run"])])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path):
   assert run.main(args + [f"out={tmp_path}/x"]) == 2
   err = capsys.readouterr().err.strip()
   assert len(err.splitlines()) == 1 and all(w in err for w in words), err
   assert not (tmp_path / "x").exists()  # nothing written before the input is known good
+
+
+def test_unwritable_out_is_refused(tmp_path, capsys):
+  locked = tmp_path / "locked"
+  locked.mkdir()
+  (locked / "file").write_text("not a folder")
+  assert run.main(TINY + [f"out={locked}/file/run"]) == 2
+  assert "cannot be written" in capsys.readouterr().err
+
+
+KEYS = ["env", "algo", "seeds", "steps", "eval_every", "eval_episodes", "train.c",
+        "train.num_envs", "train.batch_size", "hyper.alpha_pi", "hyper.lo.tau", "train.hidden_lo",
+        "train.goal_space", "resume", "seed", "nope", "train.nope", "env_overrides.episode_length"]
+VALUES = ["true", "[1,2]", "[]", "1e-3", "null", "${x}", "antmaze", "hac", "-1", "0", "'a b'",
+          "[", "{a: 1}", "1.5", "xy"]
+
+
+def test_parser_never_crashes():
+  """Property: whatever the arguments, parsing and validation either succeed or raise the
+  one-line UsageError; never another exception (which would print a traceback)."""
+  from hypothesis import given, settings, strategies as st
+
+  value = st.one_of(st.integers(-10, 5000).map(str), st.sampled_from(VALUES),
+                    st.text(max_size=5))
+  arg = st.one_of(st.tuples(st.sampled_from(KEYS), value).map("=".join), st.text(max_size=8))
+
+  @settings(max_examples=40, deadline=None)
+  @given(st.lists(arg, max_size=4))
+  def check(argv):
+    try:
+      run.build(run.compose(argv))
+    except run.UsageError as e:
+      assert "\n" not in str(e)
+
+  check()
+
+
+def test_same_seed_same_metrics_other_seed_differs(tiny_run, tmp_path):
+  """Determinism on CPU: the same config and seed write a byte-identical metrics.csv."""
+  assert run.main(TINY + ["algo=hiro", f"out={tmp_path / 'again'}"]) == 0
+  assert (tmp_path / "again" / "metrics.csv").read_bytes() == (tiny_run / "metrics.csv").read_bytes()
+  assert run.main(TINY + ["algo=hiro", "seed=1", f"out={tmp_path / 'other'}"]) == 0
+  other = (tmp_path / "other" / "metrics.csv").read_text().splitlines()
+  ref = (tiny_run / "metrics.csv").read_text().splitlines()
+  assert other[0] == ref[0] and other[1:] != ref[1:]
+
+
+def test_resume_refuses_a_folder_without_a_complete_checkpoint(tiny_run, tmp_path, capsys):
+  out = tmp_path / "broken"
+  out.mkdir()
+  shutil.copy(tiny_run / "config.yaml", out / "config.yaml")
+  (out / "checkpoints").mkdir()
+  (out / "checkpoints" / "junk.txt").write_text("not a checkpoint")
+  # a save cut short: orbax's temporary folder, never renamed to its step
+  (out / "checkpoints" / "3.orbax-checkpoint-tmp-1").mkdir()
+  assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true"]) == 2
+  assert "no complete checkpoint" in capsys.readouterr().err
+
+
+def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tmp_path):
+  """A real run.py process, killed with SIGKILL at a random point after its first checkpoint,
+  then resumed, ends with the uninterrupted run's metrics.csv byte for byte."""
+  import random
+  import signal
+  import subprocess
+  import time
+
+  args = TINY + ["algo=hiro", "steps=3200"]  # 4 evaluations, a checkpoint after each
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  script = os.path.join(root, "experiments", "run.py")
+  env = {**os.environ, "PYTHONPATH": root}
+  ref, cut = tmp_path / "ref", tmp_path / "cut"
+  assert run.main(args + [f"out={ref}"]) == 0
+  p = subprocess.Popen([sys.executable, script, *args, f"out={cut}"], env=env,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+  deadline = time.time() + 600
+  while run.latest_checkpoint(str(cut / "checkpoints")) is None and p.poll() is None:
+    assert time.time() < deadline
+    time.sleep(0.2)
+  time.sleep(random.Random(0).uniform(0.0, 3.0))
+  p.send_signal(signal.SIGKILL)
+  p.wait()
+  r = subprocess.run([sys.executable, script, *args, f"out={cut}", "resume=true"], env=env,
+                     capture_output=True, text=True, timeout=600)
+  assert r.returncode == 0, r.stderr[-2000:]
+  assert (cut / "metrics.csv").read_bytes() == (ref / "metrics.csv").read_bytes()

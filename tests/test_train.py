@@ -61,25 +61,39 @@ def test_hiro_learns_pointmaze():
     assert np.isfinite(np.asarray(m[k])).all()
 
 
-def _tiny(algo="hiro"):
+def _tiny(algo="hiro", total_steps=1_600):
   env = point_env()
-  cfg = config_for_algo(algo, total_steps=1_600, eval_every=800, warmup_steps=400,
+  cfg = config_for_algo(algo, total_steps=total_steps, eval_every=800, warmup_steps=400,
                         eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
                         hidden_hi=(32, 32), num_envs=2, update_ratio=0.5)
   return make_train(env, cfg)
 
 
 def test_vmap_over_seeds_equals_separate_runs():
-  trainer = _tiny()
+  """vmap(train) over 2 keys against train on each key, over one block (400 warm-up steps, then
+  5 iterations of 20 low and 2 high updates). The initial states agree to 1e-6 (vmapped
+  elementwise code may round an ulp differently). After updates they agree to rounding: vmapped and single matmuls round differently, and
+  Adam's m / sqrt(v) turns that rounding into steps of up to lr (1e-3) on weights whose
+  gradient is near 0, so params are compared to 2e-3 absolute; the two seeds' params differ
+  by more than 0.1, so a swapped or shared seed fails."""
+  trainer = _tiny(total_steps=800)
   keys = jax.random.split(jax.random.PRNGKey(1), 2)
   train = jax.jit(trainer.train)
+  init_v = jax.vmap(trainer.init)(keys)
   st_v, m_v = jax.jit(jax.vmap(trainer.train))(keys)
+  params = lambda st: [np.asarray(x) for x in jax.tree.leaves((st.lo.actor, st.lo.critic,
+                                                                 st.hi.actor, st.hi.critic))]
   for i in range(2):
+    init_i = jax.jit(trainer.init)(keys[i])
+    for a, b in zip(jax.tree.leaves(init_i), jax.tree.leaves(init_v)):
+      np.testing.assert_allclose(np.asarray(a), np.asarray(b[i]), rtol=1e-6, atol=1e-7)
     st_i, m_i = train(keys[i])
-    for a, b in zip(jax.tree.leaves(st_i.hi.actor), jax.tree.leaves(st_v.hi.actor)):
-      np.testing.assert_allclose(np.asarray(a), np.asarray(b[i]), rtol=1e-4, atol=1e-5)
-    np.testing.assert_allclose(np.asarray(m_i["lo_critic"]), np.asarray(m_v["lo_critic"][i]),
-                               rtol=1e-4)
+    for a, b in zip(params(st_i), params(st_v)):
+      np.testing.assert_allclose(a, b[i], atol=2e-3)
+    for k in m_i:
+      np.testing.assert_allclose(np.asarray(m_i[k]), np.asarray(m_v[k][i]), rtol=1e-3,
+                                 atol=1e-4, err_msg=k)
+  assert max(np.abs(a[0] - a[1]).max() for a in params(st_v)) > 0.1
   # and the seeds differ from each other
   assert not np.allclose(np.asarray(m_v["lo_critic"][0]), np.asarray(m_v["lo_critic"][1]))
 
@@ -106,7 +120,7 @@ def test_sharded_seeds_equal_unsharded():
     sys_path = __import__("sys").path.insert(0, %r)
     from tests.test_train import _tiny
     assert len(jax.devices()) == 2, jax.devices()
-    trainer = _tiny()
+    trainer = _tiny(total_steps=800)  # one block: see test_vmap_over_seeds_equals_separate_runs
     keys = jax.random.split(jax.random.PRNGKey(3), 2)
     run = jax.jit(jax.vmap(trainer.train))
     _, m_ref = run(keys)
@@ -114,8 +128,8 @@ def test_sharded_seeds_equal_unsharded():
     keys_sh = jax.device_put(keys, NamedSharding(mesh, P("seed")))
     _, m_sh = run(keys_sh)
     assert len(m_sh["lo_critic"].sharding.device_set) == 2
-    for k in m_ref:
-      np.testing.assert_allclose(np.asarray(m_ref[k]), np.asarray(m_sh[k]), rtol=1e-4, atol=1e-6)
+    for k in m_ref:  # tolerances: see test_vmap_over_seeds_equals_separate_runs
+      np.testing.assert_allclose(np.asarray(m_ref[k]), np.asarray(m_sh[k]), rtol=1e-3, atol=1e-4)
     print("SHARDED_OK")
   """ % ROOT)
   env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2",

@@ -11,6 +11,9 @@ steps: 1000000  # env steps per seed (rounded up to whole eval blocks)
 eval_every: 50000  # env steps per seed between evaluations (SPEC §1.4: 50,000)
 eval_episodes: 50  # noise-free episodes per eval goal (SPEC §1.4: 50)
 out: null  # results folder; default runs/<env>-<algo>
+resume: false  # continue the run in `out` from its last checkpoint
+checkpoint_every: 1  # evaluations between orbax checkpoints
+keep_checkpoints: 2  # newest checkpoints kept
 
 train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   num_envs: 1

@@ -1,0 +1,57 @@
+"""Overlays runs (e.g. hirl vs hiro vs hac vs td3) on one figure and prints one table.
+
+    python experiments/compare.py OUT1 OUT2 ... [--out compare]
+
+Each OUT is a folder run.py wrote. Writes <out>/learning_curves.png and <out>/best_final.png
+and prints final and best success (mean, IQM, 95 % CI across seeds) per run and eval goal.
+"""
+
+import argparse
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import results  # noqa: E402
+
+
+def label_of(folder):
+  import yaml
+  with open(os.path.join(folder, "config.yaml")) as f:
+    c = yaml.safe_load(f)
+  return f"{c['algo']} ({os.path.basename(os.path.normpath(folder))})"
+
+
+def main(argv):
+  p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  p.add_argument("runs", nargs="+")
+  p.add_argument("--out", default="compare")
+  a = p.parse_args(argv)
+  for r in a.runs:
+    for f in ("config.yaml", "metrics.csv", "summary.json"):
+      if not os.path.exists(os.path.join(r, f)):
+        print(f"compare.py: {r} is not a run folder (no {f})", file=sys.stderr)
+        return 2
+  labels = [label_of(r) for r in a.runs]
+  rows = [results.read_rows(os.path.join(r, "metrics.csv")) for r in a.runs]
+  summaries = []
+  for r in a.runs:
+    with open(os.path.join(r, "summary.json")) as f:
+      summaries.append(json.load(f))
+  os.makedirs(a.out, exist_ok=True)
+  results.plot_learning_curves(list(zip(labels, rows)), os.path.join(a.out, "learning_curves.png"))
+  results.plot_best_final(list(zip(labels, summaries)), os.path.join(a.out, "best_final.png"))
+  print(f"{'run':34s} {'goal':8s} {'steps':>8s} {'seeds':>5s} {'final mean':>10s} {'IQM':>5s} "
+        f"{'95% CI':>11s} {'best mean':>9s}")
+  for label, s in zip(labels, summaries):
+    for g in s["final_success"]:
+      f, b = s["stats"]["final_success"][g], s["stats"]["best_success"][g]
+      print(f"{label:34s} {g:8s} {s['step']:8d} {s['seeds']:5d} {f['mean']:10.2f} "
+            f"{f['iqm']:5.2f} {f['ci95'][0]:5.2f}-{f['ci95'][1]:4.2f} {b['mean']:9.2f}")
+  print(f"figures in {os.path.abspath(a.out)}/")
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(main(sys.argv[1:]))

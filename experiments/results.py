@@ -1,0 +1,122 @@
+"""Reading and summarising a run's results: statistics across seeds and the two figures.
+
+Shared by run.py (which writes them after every evaluation) and compare.py.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+
+import numpy as np
+from scipy import stats
+
+
+def read_rows(path: str) -> list[dict]:
+  """metrics.csv as dicts with numbers parsed (goal names stay strings)."""
+  with open(path) as f:
+    rows = list(csv.DictReader(f))
+  for r in rows:
+    for k, v in r.items():
+      if k != "goal":
+        r[k] = int(v) if k in ("step", "seed") else float(v)
+  return rows
+
+
+def seed_stats(values, n_boot: int = 2000, seed: int = 0) -> dict:
+  """Mean, interquartile mean and a bootstrap 95 % CI of the mean across seeds."""
+  x = np.asarray(values, float)
+  rng = np.random.default_rng(seed)
+  boots = rng.choice(x, size=(n_boot, len(x)), replace=True).mean(1)
+  lo, hi = np.percentile(boots, [2.5, 97.5])
+  return {"mean": float(x.mean()), "iqm": float(stats.trim_mean(x, 0.25)),
+          "ci95": [float(lo), float(hi)]}
+
+
+def summarize(rows, goal_names, seeds) -> dict:
+  """final_success and best_success per eval goal (lists over seeds), plus their statistics."""
+  final = {g: [0.0] * seeds for g in goal_names}
+  best = {g: [0.0] * seeds for g in goal_names}
+  last_step = max(r["step"] for r in rows)
+  for r in rows:
+    g, s = r["goal"], r["seed"]
+    best[g][s] = max(best[g][s], r["success"])
+    if r["step"] == last_step:
+      final[g][s] = r["success"]
+  return {"final_success": final, "best_success": best,
+          "stats": {"final_success": {g: seed_stats(v) for g, v in final.items()},
+                    "best_success": {g: seed_stats(v) for g, v in best.items()}},
+          "step": last_step, "seeds": seeds}
+
+
+def curves(rows, goal):
+  """steps (E,), success (E, seeds) for one eval goal."""
+  steps = sorted({r["step"] for r in rows})
+  seeds = sorted({r["seed"] for r in rows})
+  table = {(r["step"], r["seed"]): r["success"] for r in rows if r["goal"] == goal}
+  return np.array(steps), np.array([[table[s, k] for k in seeds] for s in steps])
+
+
+def plot_learning_curves(runs, path):
+  """runs: [(label, rows)]. Success vs env steps, mean and bootstrap 95 % CI across seeds, one
+  panel per eval goal (the paper's Figure 5 layout)."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  goals = list(dict.fromkeys(r["goal"] for r in runs[0][1]))
+  fig, axes = plt.subplots(1, len(goals), figsize=(4.2 * len(goals), 3.4), squeeze=False)
+  for ax, g in zip(axes[0], goals):
+    for label, rows in runs:
+      steps, succ = curves(rows, g)
+      ci = np.array([seed_stats(s)["ci95"] for s in succ])
+      ax.plot(steps, succ.mean(1), label=f"{label} ({succ.shape[1]} seeds)")
+      ax.fill_between(steps, ci[:, 0], ci[:, 1], alpha=0.25)
+    ax.set(title=f"eval goal ({g})", xlabel="env steps per seed", ylabel="success rate",
+           ylim=(-0.03, 1.03))
+    ax.grid(alpha=0.3)
+  axes[0][0].legend(fontsize=8)
+  fig.tight_layout()
+  fig.savefig(path, dpi=100)
+  plt.close(fig)
+
+
+def plot_best_final(runs, path):
+  """runs: [(label, summary)]. Best and final success per seed for each algorithm and eval goal
+  (the paper's Figure 6 layout): one dot per seed, a bar at the mean."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  goals = list(runs[0][1]["final_success"])
+  fig, axes = plt.subplots(1, len(goals), figsize=(4.2 * len(goals), 3.4), squeeze=False)
+  for ax, g in zip(axes[0], goals):
+    for i, (label, summ) in enumerate(runs):
+      for j, key in enumerate(("best_success", "final_success")):
+        x = i * 3 + j
+        v = np.asarray(summ[key][g])
+        ax.bar(x, v.mean(), color=f"C{j}", alpha=0.5, label=key.split("_")[0] if i == 0 else None)
+        ax.scatter(np.full(len(v), x), v, color=f"C{j}", s=12, zorder=3)
+    ax.set_xticks([i * 3 + 0.5 for i in range(len(runs))], [l for l, _ in runs], fontsize=8)
+    ax.set(title=f"eval goal ({g})", ylabel="success rate", ylim=(-0.03, 1.05))
+  axes[0][0].legend(fontsize=8)
+  fig.tight_layout()
+  fig.savefig(path, dpi=100)
+  plt.close(fig)
+
+
+def write_json(path, obj):
+  tmp = path + ".tmp"
+  with open(tmp, "w") as f:
+    json.dump(obj, f, indent=2)
+  os.replace(tmp, path)
+
+
+def write_csv(path, rows):
+  tmp = path + ".tmp"
+  with open(tmp, "w", newline="") as f:
+    w = csv.DictWriter(f, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+  os.replace(tmp, path)
