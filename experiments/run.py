@@ -280,7 +280,8 @@ def main(argv: list[str]) -> int:
     state, m = block(state, np.int32(b))
     m = jax.device_get(m)
     step = int(m["steps"][0])
-    losses = {k: m[k] for k in m if k.endswith(("_critic", "_actor", "_subgoals"))}
+    losses = {k: m[k] for k in m if k.endswith(("_critic", "_actor", "_subgoals"))
+              or k in ("physics_resets", "nonfinite_losses", "nonfinite_params")}
     for s in range(seeds):
       for gi, g in enumerate(names):
         rows.append({"step": step, "seed": s, "goal": g,
@@ -294,6 +295,18 @@ def main(argv: list[str]) -> int:
     results.write_json(os.path.join(out, "summary.json"), summary)
     results.plot_learning_curves([(cfg.algo, rows)], os.path.join(out, "learning_curves.png"))
     results.plot_best_final([(cfg.algo, summary)], os.path.join(out, "best_final.png"))
+    faulty = [s for s in range(seeds)
+              if m["nonfinite_losses"][s] > 0 or m["nonfinite_params"][s] > 0]
+    if faulty:  # stop at this chunk boundary; this block's state is not checkpointed
+      bar.close()
+      manager.close()
+      s = faulty[0]
+      last = latest_checkpoint(ckpt_dir)
+      print(f"run.py: seed {s}: non-finite {'loss' if m['nonfinite_losses'][s] else 'params'} "
+            f"in the block ending at step {step} (seeds affected: {faulty}); stopped. The last "
+            f"good checkpoint is {'step ' + str(last * cfg.eval_every) if last else 'none'} "
+            f"in {ckpt_dir}", file=sys.stderr)
+      return 3
     if (b + 1) % cfg.checkpoint_every == 0 or b + 1 == blocks:
       manager.save(b + 1, args=ocp.args.StandardSave(to_checkpoint(state)))
       manager.wait_until_finished()

@@ -247,16 +247,27 @@ class Trainer:
       goal, from_student = jnp.zeros((cfg.num_envs, 0)), jnp.zeros(cfg.num_envs, bool)
 
     def step(carry, k):
-      es, g = carry
+      es, g, n_bad = carry
+      k_act, k_bad = jax.random.split(k)
       obs_in = es.obs if cfg.hierarchical else self._flat_obs(es)
-      a = self._low_action(st, obs_in, g, k, warm, True, clean=tested)
+      a = self._low_action(st, obs_in, g, k_act, warm, True, clean=tested)
       es2 = jax.vmap(env.step)(es, a)
-      g2 = hiro.goal_transition(es.obs, g, es2.obs, self.dims) if cfg.hierarchical else g
-      out = {"s": es.obs, "o": self._flat_obs(es), "o2": self._flat_obs(es2), "g": g, "a": a,
-             "s2": es2.obs, "g2": g2, "task_r": es2.reward, "done": es2.done}
-      return (es2, g2), out
+      # A physics blow-up (non-finite state) in one env: that env alone restarts from a fresh
+      # reset; its transition is recorded as "no move, reward 0", so nothing non-finite
+      # reaches the buffers, and it is counted.
+      bad = jnp.logical_not(jnp.isfinite(es2.obs).all(-1) & jnp.isfinite(es2.reward))
+      es2 = _select(bad, jax.vmap(self._reset)(jax.random.split(k_bad, cfg.num_envs)), es2)
+      s2 = jnp.where(bad[:, None], es.obs, es2.obs)
+      o2 = jnp.where(bad[:, None], self._flat_obs(es), self._flat_obs(es2))
+      task_r = jnp.where(bad, 0.0, es2.reward)
+      g2 = hiro.goal_transition(es.obs, g, s2, self.dims) if cfg.hierarchical else g
+      out = {"s": es.obs, "o": self._flat_obs(es), "o2": o2, "g": g, "a": a,
+             "s2": s2, "g2": g2, "task_r": task_r, "done": es2.done}
+      return (es2, jnp.where(bad[:, None], 0.0, g2) if cfg.hierarchical else g2,
+              n_bad + bad.sum()), out
 
-    (es_end, _), tr = jax.lax.scan(step, (es0, goal), jax.random.split(k_steps, cfg.c))
+    (es_end, _, n_bad), tr = jax.lax.scan(step, (es0, goal, jnp.zeros((), jnp.int32)),
+                                          jax.random.split(k_steps, cfg.c))
     # tr leaves: (c, num_envs, ...). Episodes last a whole number of segments (validated).
     fresh = jax.vmap(self._reset)(jax.random.split(k_reset, cfg.num_envs))
     new_env = _select(es_end.done, fresh, es_end)
@@ -278,7 +289,7 @@ class Trainer:
       lo_rows = {"o": flat(tr["o"]), "a": flat(tr["a"]), "r": flat(tr["task_r"]),
                  "o2": flat(tr["o2"]), "d": one}
     return (st.replace(env=new_env, lo_buf=buffer_add(st.lo_buf, lo_rows)),
-            from_student.sum())
+            {"student": from_student.sum(), "resets": n_bad})
 
   # Learning ---------------------------------------------------------------------------------
   def _low_batch(self, rows) -> Batch:
@@ -472,13 +483,18 @@ class Trainer:
     def seg(i, carry):
       s, n = carry
       s, n_i = self._segment(s, jax.random.fold_in(k_seg, i), warm, student_on)
-      return s, n + n_i
+      return s, jax.tree.map(jnp.add, n, n_i)
 
-    st, n_student = jax.lax.fori_loop(0, cfg.segments_per_iter, seg, (st, jnp.zeros((), jnp.int32)))
+    zero = jnp.zeros((), jnp.int32)
+    st, counts = jax.lax.fori_loop(0, cfg.segments_per_iter, seg,
+                                   (st, {"student": zero, "resets": zero}))
+    n_student = counts["student"]
     st, losses = jax.lax.cond(warm, lambda s, k: (s, self._zero_losses()),
                               lambda s, k: self._update(s, k, t), st, k_upd)
     st = st.replace(steps=st.steps + cfg.steps_per_iter)
-    logs = {**losses, "updated": jnp.logical_not(warm)}
+    bad_loss = jnp.logical_not(jnp.all(jnp.isfinite(jnp.stack(list(losses.values())))))
+    logs = {**losses, "updated": jnp.logical_not(warm), "physics_resets": counts["resets"],
+            "nonfinite_losses": bad_loss.astype(jnp.int32)}
     if cfg.student:
       logs["student_subgoals"] = n_student / (cfg.segments_per_iter * cfg.num_envs)
     return st, logs
@@ -521,8 +537,15 @@ class Trainer:
     first = block_idx * self.iters_per_block
     st, logs = jax.lax.scan(self.iteration, st, first + jnp.arange(self.iters_per_block))
     n = jnp.maximum(logs["updated"].sum(), 1)
+    counters = ("physics_resets", "nonfinite_losses")
     losses = {k: jnp.where(logs["updated"], v, 0.0).sum() / n
-              for k, v in logs.items() if k not in ("updated", "student_subgoals")}
+              for k, v in logs.items() if k not in ("updated", "student_subgoals") + counters}
+    # fault counters: iterations with a non-finite loss, envs reset after a physics blow-up,
+    # and whether any network parameter is non-finite at the block's end
+    losses.update({k: logs[k].sum() for k in counters})
+    nets = [st.lo.actor, st.lo.critic] + ([st.hi.actor, st.hi.critic] if st.hi is not None else [])
+    nets += [st.student.actor, st.student.critic] if st.student is not None else []
+    losses["nonfinite_params"] = sum(jnp.sum(~jnp.isfinite(x)) for x in jax.tree.leaves(nets))
     if "student_subgoals" in logs:  # fraction of the block's subgoals the student proposed
       losses["student_subgoals"] = logs["student_subgoals"].mean()
     key, k_eval = jax.random.split(st.key)

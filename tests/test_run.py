@@ -192,3 +192,20 @@ def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tmp_path):
                      capture_output=True, text=True, timeout=600)
   assert r.returncode == 0, r.stderr[-2000:]
   assert (cut / "metrics.csv").read_bytes() == (ref / "metrics.csv").read_bytes()
+
+
+def test_nonfinite_params_stop_the_run_and_keep_the_last_good_checkpoint(tmp_path, capsys):
+  """An infinite learning rate makes the params non-finite in the first block with updates
+  (block 2: block 1 is all warm-up). The run stops there with a message naming the seed and
+  the step, exit code 3; checkpoint 1 stays, and no checkpoint of the bad block is written."""
+  out = tmp_path / "nan"
+  args = TINY + ["algo=hiro", "steps=2400", "train.warmup_steps=800", "hyper.lo.critic_lr=inf",
+                 f"out={out}"]
+  assert run.main(args) == 3
+  err = capsys.readouterr().err
+  assert "seed 0" in err and "1600" in err and "last good checkpoint is step 800" in err
+  assert sorted(os.listdir(out / "checkpoints")) == ["1"]
+  with open(out / "metrics.csv") as f:
+    rows = list(csv.DictReader(f))
+  assert {r["step"] for r in rows} == {"800", "1600"}  # the bad block's numbers are kept
+  assert all(float(r["nonfinite_params"]) > 0 for r in rows if r["step"] == "1600")

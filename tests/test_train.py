@@ -181,3 +181,36 @@ def test_bad_config_names_the_key(change, key):
   base = dict(total_steps=1_600, eval_every=800, num_envs=2, buffer_size=2_000)
   with pytest.raises(ValueError, match=key):
     make_train(point_env(), TrainConfig(**{**base, **change}))
+
+
+class BlowsUp:
+  """A point maze whose physics blows up (NaN state) at step 5 in the envs whose goal has
+  x > 8 (about half of them): the others must not notice."""
+
+  def __init__(self, env):
+    self._env = env
+
+  def __getattr__(self, name):
+    return getattr(self._env, name)
+
+  def reset_lazy(self, key, goal=None):
+    return self._env.reset_lazy(key, goal)
+
+  def step(self, state, action):
+    s = self._env.step(state, action)
+    boom = (s.info["step"] == 5) & (state.info["goal"][0] > 8.0)
+    return s.replace(obs=jnp.where(boom, jnp.nan, s.obs),
+                     data=s.data.replace(qpos=jnp.where(boom, jnp.nan, s.data.qpos)))
+
+
+def test_physics_blowup_resets_only_that_env_and_is_counted():
+  env = BlowsUp(point_env())
+  cfg = config_for_algo("hiro", total_steps=800, eval_every=800, warmup_steps=400,
+                        eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
+                        hidden_hi=(32, 32), num_envs=4, update_ratio=0.25)
+  tr = make_train(env, cfg)
+  st, m = jax.jit(tr.train)(jax.random.PRNGKey(9))
+  assert int(m["physics_resets"][0]) > 0
+  for leaf in jax.tree.leaves((st.lo_buf.data, st.hi_buf.data, st.env.obs, st.lo, st.hi)):
+    assert np.isfinite(np.asarray(leaf, dtype=np.float64)).all()
+  assert int(m["nonfinite_losses"][0]) == 0 and int(m["nonfinite_params"][0]) == 0
