@@ -49,12 +49,15 @@ def test_tiny_run_writes_every_file(tiny_run):
 
 
 def test_resume_continues_from_the_checkpoint(tiny_run, tmp_path, capsys):
-  """Drop the last checkpoint and mark the first evaluation's rows: resuming must keep those
-  rows (it restarts from checkpoint 1, not from scratch) and recompute the second evaluation
-  exactly as the uninterrupted run did."""
+  """Replace the last checkpoint by one cut short and mark the first evaluation's rows:
+  resuming must use checkpoint 1, keep those rows (not restart from scratch) and recompute the
+  second evaluation exactly as the uninterrupted run did."""
   out = tmp_path / "copy"
   shutil.copytree(tiny_run, out)
   shutil.rmtree(out / "checkpoints" / "2")
+  # checkpoint 2 cut short while being written: orbax's temporary folder, never renamed
+  (out / "checkpoints" / "2.orbax-checkpoint-tmp-1765000000").mkdir()
+  assert run.latest_checkpoint(str(out / "checkpoints")) == 1
   with open(out / "metrics.csv") as f:
     rows = list(csv.DictReader(f))
   for r in rows:
