@@ -303,7 +303,7 @@ def build_xml(task: Task, physics: Physics = Physics()) -> str:
   tc = physics.solref_timeconst
   return f"""<mujoco model="{task.name}">
   <compiler angle="degree" coordinate="local" inertiafromgeom="true"/>
-  <option timestep="{physics.timestep:g}" integrator="{physics.integrator}"
+  <option timestep="{physics.timestep!r}" integrator="{physics.integrator}"
           iterations="{physics.iterations}" ls_iterations="{physics.ls_iterations}">
     <flag eulerdamp="{"enable" if physics.eulerdamp else "disable"}"/>
   </option>

@@ -224,12 +224,14 @@ def test_fall_block_bridges_the_chasm():
   for force in (None, {"block": (0.0, 0.05, 0.0)}):
     kept, _ = s.run(state, force=force)
     assert abs(float(kept.data.qpos[-2])) < 0.05 and abs(float(kept.data.qpos[-1])) < 0.05
-  _, pos = s.run(s.place(final, [8.0, 16.0, 4.75]))  # an ant on the bridge stands on it
-  assert float(pos[:, 2].min()) > 4.3
+  # An ant on the bridge stands on it: it neither sinks nor bounces (an under-converged contact
+  # solve throws it up to z 5-9 from its 4.75 start; reset noise starts it at most at 4.85).
+  _, pos = s.run(s.place(final, [8.0, 16.0, 4.75]))
+  assert float(pos[:, 2].min()) > 4.3 and float(pos[:, 2].max()) < 5.0
   _, pos = s.run(s.place(state, [0.0, 16.0, 4.75]))  # without the block, it falls to the floor
   assert float(pos[-1, 2]) < 1.0
   _, pos = s.run(state)  # and on the platform it does not
-  assert float(pos[:, 2].min()) > 4.3
+  assert float(pos[:, 2].min()) > 4.3 and float(pos[:, 2].max()) < 5.0
 
 
 def test_vmap_matches_single_envs():
