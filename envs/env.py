@@ -43,11 +43,12 @@ MJX_PHYSICS = Physics(
 # A movable block (Push, Fall) makes every contact stiffer (solimp 0.995), and Euler at 0.02 s
 # then lets the ant jitter: 8 % more torso path than the reference in 10 s. Euler at 0.0125 s
 # (8 physics steps per control step), with the contact time constant MuJoCo uses at 0.02 s
-# (0.04), matches it; 1/60 s does not on Push. The stiff contacts need 6 Newton iterations
-# (3-5 throw the ant off Fall's platform) and a 4-step line search (2 fails the path check on
-# Push and blows up on Fall); box-box adds 4 contacts.
+# (0.04), matches it; 1/60 s does not on Push. The stiff contacts need 8 Newton iterations
+# (with 6, a rare standing ant is thrown up by 0.9; 7 is the fewest that matched 12 on 64 starts)
+# and a 4-step line search (2 fails the path check on Push and blows up on Fall); box-box adds
+# 4 contacts.
 MJX_BLOCK_PHYSICS = dataclasses.replace(
-    MJX_PHYSICS, timestep=0.0125, solref_timeconst=0.04, iterations=6, ls_iterations=4,
+    MJX_PHYSICS, timestep=0.0125, solref_timeconst=0.04, iterations=8, ls_iterations=4,
     max_contact_points=12)
 # SPEC §1.1 as HIRO builds it: RK4 at 0.02 s, one box per cell, every ant geom colliding.
 REFERENCE_PHYSICS = Physics()

@@ -11,7 +11,7 @@ distributions:
   friction, both easy mistakes when porting an ant, shift it at p < 0.001 (the negative controls
   below must fail the same check), while MJX vs the reference gives p ~ 0.9 on Maze;
 * the mean torso height over all steps within HEIGHT_TOL = 0.03. Semi-implicit Euler sits the
-  ant slightly higher than RK4 (measured: +0.007 on Maze, +0.010 on Fall, +0.018 on Push, whose
+  ant slightly higher than RK4 (measured: +0.007 on Maze, +0.003 on Fall, +0.006 on Push, whose
   block makes every contact stiffer, solimp 0.995); MJX with RK4 matches to 0.002. The bias is
   statistically clear on Maze (KS p = 0.001 on per-rollout means), so this is a stated physical
   tolerance, not a statistical one: 0.03 is 5 % of the torso height and 3 % of the 15-D goal
@@ -40,7 +40,7 @@ def rollouts(request):
   skip = round(env.dt / ref.opt.timestep)
   return {"name": request.param, "mjx": rollout_mjx(env, states, actions),
           "ref": rollout_c(ref, qpos, qvel, actions, skip), "model": ref,
-          "inputs": (qpos, qvel, actions, skip)}
+          "inputs": (qpos, qvel, actions, skip), "env": env, "states": states}
 
 
 def test_mjx_model_matches_reference(rollouts):
@@ -66,3 +66,22 @@ def test_check_rejects_wrong_physics(rollouts, bug):
     model.geom_friction[:, 0] *= 0.5
   wrong = rollout_c(model, qpos, qvel, actions, skip)
   assert disagreements(wrong, rollouts["ref"]) != []
+
+
+def test_standing_ant_does_not_jump(rollouts):
+  """With zero actions from the same 64 starts, no MJX ant rises more than RISE_TOL above the
+  highest rise of any reference ant (0.17-0.21; the reset noise lets it spring up a little).
+
+  An under-converged contact solve throws a rare ant up instead: with Push and Fall's stiff
+  contacts and 6 Newton iterations, one start of 64 rose 0.93-0.95 (7 iterations and more: 0.25-
+  0.28, Maze with 3: 0.29). Random actions hide it (the largest rises there look alike), and the
+  distribution tests above miss one rollout in 64.
+  """
+  RISE_TOL = 0.2
+  qpos, qvel, actions, skip = rollouts["inputs"]
+  zero = np.zeros_like(actions)
+  mjx_pos = rollout_mjx(rollouts["env"], rollouts["states"], zero.astype(np.float32))
+  ref_pos = rollout_c(rollouts["model"], qpos, qvel, zero, skip)
+  mjx_rise, ref_rise = (float((pos[:, :, 2].max(axis=1) - qpos[:, 2]).max())
+                        for pos in (mjx_pos, ref_pos))
+  assert mjx_rise < ref_rise + RISE_TOL, (rollouts["name"], mjx_rise, ref_rise)
