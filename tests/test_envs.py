@@ -224,13 +224,13 @@ def test_fall_block_bridges_the_chasm():
   for force in (None, {"block": (0.0, 0.05, 0.0)}):
     kept, _ = s.run(state, force=force)
     assert abs(float(kept.data.qpos[-2])) < 0.05 and abs(float(kept.data.qpos[-1])) < 0.05
-  # An ant on the bridge stands on it: it neither sinks nor bounces (an under-converged contact
-  # solve throws it up to z 5-9 from its 4.75 start; reset noise starts it at most at 4.85).
-  _, pos = s.run(s.place(final, [8.0, 16.0, 4.75]))
+  _, pos = s.run(s.place(final, [8.0, 16.0, 4.75]))  # an ant on the bridge stands on it
   assert float(pos[:, 2].min()) > 4.3 and float(pos[:, 2].max()) < 5.0
   _, pos = s.run(s.place(state, [0.0, 16.0, 4.75]))  # without the block, it falls to the floor
   assert float(pos[-1, 2]) < 1.0
-  _, pos = s.run(state)  # and on the platform it does not
+  # And on the platform it does not, nor does it bounce: reset noise starts it at most at 4.85,
+  # and an under-converged contact solve (4 Newton iterations) threw this ant up to z 8.4.
+  _, pos = s.run(state)
   assert float(pos[:, 2].min()) > 4.3 and float(pos[:, 2].max()) < 5.0
 
 
