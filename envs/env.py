@@ -19,6 +19,7 @@ from flax import struct
 with contextlib.redirect_stdout(io.StringIO()):  # mjx prints that the optional warp backend is absent
   from mujoco import mjx
 
+from envs import collision, solver
 from envs.maze import Physics, build_xml
 from envs.tasks import MULTI_GOALS, Task
 
@@ -43,13 +44,14 @@ MJX_PHYSICS = Physics(
 # A movable block (Push, Fall) makes every contact stiffer (solimp 0.995), and Euler at 0.02 s
 # then lets the ant jitter: 8 % more torso path than the reference in 10 s. Euler at 0.0125 s
 # (8 physics steps per control step), with the contact time constant MuJoCo uses at 0.02 s
-# (0.04), matches it; 1/60 s does not on Push. The stiff contacts need 8 Newton iterations
-# (with 6, a rare standing ant is thrown up by 0.9; 7 is the fewest that matched 12 on 64 starts)
-# and a 4-step line search (2 fails the path check on Push and blows up on Fall); box-box adds
-# 4 contacts.
+# (0.04), matches it; 1/60 s does not on Push. The stiff contacts need up to 8 Newton steps
+# (with MJX's 6, a rare standing ant is thrown up by 0.9), so these tasks solve with
+# envs/solver.py, which stops each env's Newton steps once they are exact (16 at most), and
+# collide with envs/collision.py's closed-form box contacts; joint damping is explicit, as in
+# the reference's RK4. Box-box adds 4 contacts.
 MJX_BLOCK_PHYSICS = dataclasses.replace(
-    MJX_PHYSICS, timestep=0.0125, solref_timeconst=0.04, iterations=8, ls_iterations=4,
-    max_contact_points=12)
+    MJX_PHYSICS, timestep=0.0125, solref_timeconst=0.04, iterations=16, ls_iterations=4,
+    max_contact_points=12, solver="newton_exact", collision="closed_form", eulerdamp=False)
 # SPEC §1.1 as HIRO builds it: RK4 at 0.02 s, one box per cell, every ant geom colliding.
 REFERENCE_PHYSICS = Physics()
 
@@ -87,7 +89,15 @@ class MazeEnv:
                        f"timestep={config.physics.timestep}")
     self.frame_skip = int(round(skip))
     self.task, self.config = task, config
+    if config.physics.solver not in ("mjx", "newton_exact"):
+      raise ValueError(f"solver={config.physics.solver!r}; allowed: 'mjx', 'newton_exact'")
     self.mj_model = mujoco.MjModel.from_xml_string(build_xml(task, config.physics))
+    if config.physics.solver == "newton_exact":
+      solver.check_supported(self.mj_model)
+    if config.physics.collision not in ("mjx", "closed_form"):
+      raise ValueError(f"collision={config.physics.collision!r}; allowed: 'mjx', 'closed_form'")
+    if config.physics.collision == "closed_form":
+      collision.check_supported(self.mj_model)
     self.mjx_model = mjx.put_model(self.mj_model)
     self._data0 = mjx.make_data(self.mjx_model)
     # The robot is built first, so its qpos/qvel lead the state vectors; the block's follow.
@@ -169,8 +179,7 @@ class MazeEnv:
     """One control step: `frame_skip` physics steps, task reward -||pos - goal||, 500-step limit."""
     ctrl = jnp.clip(action, self.action_low, self.action_high)
     data = state.data.replace(ctrl=ctrl)
-    data = jax.lax.fori_loop(
-        0, self.frame_skip, lambda _, d: mjx.step(self.mjx_model, d), data)
+    data = jax.lax.fori_loop(0, self.frame_skip, lambda _, d: self._physics_step(d), data)
     step = state.info["step"] + 1
     goal = state.info["goal"]
     dist = self._distance(data, goal)
@@ -179,6 +188,13 @@ class MazeEnv:
     # The time limit ends the episode but is not a terminal state (SPEC §1.4): `done` marks it.
     return state.replace(data=data, obs=self._obs(data, step), reward=-dist,
                          done=step >= self.config.episode_length, info=info)
+
+  def _physics_step(self, data: mjx.Data) -> mjx.Data:
+    p = self.config.physics
+    with collision.patched() if p.collision == "closed_form" else contextlib.nullcontext():
+      if p.solver == "newton_exact":
+        return solver.step(self.mjx_model, data, p.iterations)
+      return mjx.step(self.mjx_model, data)
 
   def _obs(self, data: mjx.Data, step: jax.Array) -> jax.Array:
     # SPEC §1.2: qpos[0:15], qvel[0:14], step x 0.001; the block's pose is not observed.

@@ -34,6 +34,13 @@ class Physics:
   integrator: str = "RK4"  # "RK4" (SPEC) or "Euler" (MuJoCo's semi-implicit Euler)
   iterations: int = 100
   ls_iterations: int = 50
+  # "mjx": MuJoCo's (MJX's) Newton solver. "newton_exact": envs/solver.py, the same Newton steps
+  # with an exact line search and no loops, `iterations` of them (MJX step only; MuJoCo C and
+  # the reference always use MuJoCo's own solver).
+  solver: str = "mjx"
+  # "mjx": MJX's collision functions. "closed_form": envs/collision.py's for sphere, capsule and
+  # box against world-aligned boxes (MJX step only).
+  collision: str = "mjx"
   layout: str = "reference"  # "reference" or "pairs" (see module docstring)
   # With layout="pairs": which ant geoms collide with the floor, walls, platforms and the block.
   # "torso_ankles": the hip and

@@ -1,0 +1,147 @@
+"""The block tasks' own physics parts against MJX's: envs/solver.py and envs/collision.py.
+
+* The exact-line-search Newton solver must land where MJX's solver lands when MJX is given
+  MuJoCo C's budget (100 Newton steps, 50 line-search steps), on states from random-action
+  rollouts. Measured: 4e-5 relative, the f32 noise of the two; MJX at the block tasks' old
+  6 steps is off by 6e-2 on the same states, so 1e-3 separates converged from not.
+* The closed-form contacts must give the exact depth and normal of every penetrating pair, on
+  random ant poses and block positions across the maze: sphere and capsule against a dense
+  float64 sampling of the segment, box-box and plane-box against MJX's. Checked up to 0.05 deep:
+  a contact in a stiff (solimp 0.995) simulation is millimetres deep, and past the capsule
+  radius (0.08) the deepest point is no longer unique. The tolerances are f32 rounding.
+"""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from mujoco.mjx._src import collision_driver, forward, smooth
+from mujoco.mjx._src import solver as mjx_solver
+
+import envs
+from envs import collision, solver
+from envs.maze import build_xml
+
+
+def _rollout_states(env, n, steps, key):
+  states = jax.vmap(env.reset)(jax.random.split(key, n))
+  def body(s, k):
+    a = jax.random.uniform(k, (n, env.action_size), minval=env.action_low, maxval=env.action_high)
+    return jax.vmap(env.step)(s, a), None
+  return jax.lax.scan(body, states, jax.random.split(jax.random.fold_in(key, 1), steps))[0].data
+
+
+@pytest.mark.parametrize("task", ["antpush", "antfall"])
+def test_exact_newton_matches_converged_mjx_solver(task):
+  env = envs.make(task)
+  m = env.mjx_model
+  data = jax.jit(lambda k: _rollout_states(env, 64, 30, k))(jax.random.PRNGKey(3))
+
+  def smooth_terms(d):
+    with collision.patched():
+      d = forward.fwd_position(m, d)
+    return forward.fwd_acceleration(m, forward.fwd_actuation(m, forward.fwd_velocity(m, d)))
+
+  d = jax.jit(jax.vmap(smooth_terms))(data)
+  ours = jax.jit(jax.vmap(lambda d: solver.newton_solve(m, d, env.config.physics.iterations)))(d)
+  m_full = m.tree_replace({"opt.iterations": 100, "opt.ls_iterations": 50})
+  full = jax.jit(jax.vmap(lambda d: mjx_solver.solve(m_full, d)))(d)
+  scale = jnp.linalg.norm(full.qacc, axis=1) + 1e-3
+  err = jnp.linalg.norm(ours.qacc - full.qacc, axis=1) / scale
+  assert float(err.max()) < 1e-3, f"worst relative qacc error {float(err.max()):.2e}"
+  force_err = jnp.abs(ours.qfrc_constraint - full.qfrc_constraint).max(axis=1) / scale
+  assert float(force_err.max()) < 1e-3
+
+
+def _random_poses(env, key, n):
+  mj, task = env.mj_model, env.task.name
+  floor = 4.0 if task == "antfall" else 0.0
+
+  def pose(key):
+    k = jax.random.split(key, 5)
+    xy = jax.random.uniform(k[0], (2,), minval=-12.0, maxval=28.0)
+    z = floor + jax.random.uniform(k[1], (), minval=0.0, maxval=1.2)
+    quat = jax.random.normal(k[2], (4,))
+    qpos = jnp.asarray(mj.qpos0).at[:3].set(jnp.append(xy, z))
+    qpos = qpos.at[3:7].set(quat / jnp.linalg.norm(quat))
+    qpos = qpos.at[7:15].set(jax.random.uniform(k[3], (8,), minval=-1.2, maxval=1.2))
+    qpos = qpos.at[15:].add(jax.random.uniform(k[4], (mj.nq - 15,), minval=-16.0, maxval=16.0))
+    return smooth.kinematics(env.mjx_model, env._data0.replace(qpos=qpos))
+
+  return jax.jit(jax.vmap(pose))(jax.random.split(key, n))
+
+
+def _segment_box_truth(d, g_seg, g_box, radius, half_len, box_half, samples=20001):
+  """float64 depth and normal (box -> segment) of a capsule (half_len 0: a sphere) against a
+  box, by sampling the segment densely: 28 um apart on an ankle, so the depth is exact to 1e-8."""
+  pos, axis = np.float64(d.geom_xpos[g_seg]), np.float64(d.geom_xmat[g_seg])[:, 2]
+  bpos, bmat = np.float64(d.geom_xpos[g_box]), np.float64(d.geom_xmat[g_box])
+  pts = (pos + np.linspace(-1, 1, samples)[:, None] * axis * half_len - bpos) @ bmat
+  q = np.abs(pts) - box_half
+  sd = np.linalg.norm(np.maximum(q, 0), axis=1) + np.minimum(q.max(1), 0)
+  i = sd.argmin()
+  p, qi = pts[i], q[i]
+  n = np.sign(p) * np.maximum(qi, 0) if qi.max() > 0 else np.sign(p) * (qi == qi.max())
+  return sd[i] - radius, bmat @ (n / np.linalg.norm(n))
+
+
+@pytest.mark.parametrize("task", ["antpush", "antfall"])
+def test_closed_form_contacts_are_exact(task):
+  env = envs.make(task)
+  m, mj, n = env.mjx_model, env.mj_model, 4096
+  d = _random_poses(env, jax.random.PRNGKey(0), n)
+  checked = {}
+  for key, pairs in collision_driver._geom_groups(m).items():
+    if key.types not in collision.FUNCTIONS:
+      continue
+    geom = jnp.asarray(np.asarray(pairs)[:, :2])
+    theirs_fn = collision_driver._COLLISION_FUNC[key.types]
+    ncon = theirs_fn.ncon
+    assert collision.FUNCTIONS[key.types].ncon == ncon  # make_data's contact arrays must fit
+    out = []
+    for fn in (theirs_fn, collision.FUNCTIONS[key.types]):
+      dist, _, frame = jax.jit(jax.vmap(lambda d, fn=fn: fn(m, d, key, geom)))(d)
+      dist = np.asarray(dist).reshape(n, len(pairs), ncon)
+      normal = np.asarray(frame)[..., 0, :].reshape(n, len(pairs), ncon, 3)
+      deepest = dist.argmin(-1)[..., None]
+      out.append((np.take_along_axis(dist, deepest, -1)[..., 0],
+                  np.take_along_axis(normal, deepest[..., None], -2)[..., 0, :]))
+    (d_mjx, n_mjx), (d_ours, n_ours) = out
+    shallow = ((d_mjx < 0) & (d_mjx > -0.05)) | ((d_ours < 0) & (d_ours > -0.05))
+    name = mj.geom(int(pairs[0][0])).type, mj.geom(int(pairs[0][1])).type
+    checked[str(name)] = int(shallow.sum())
+    if key.types[1] == 6 and key.types[0] in (2, 3):  # sphere, capsule: against the truth
+      # (MJX's capsule-box is itself off by up to 6.5e-4 on these poses)
+      truth = [_segment_box_truth(jax.tree.map(lambda x, b=b: x[b], d), pairs[p][0], pairs[p][1],
+                                  mj.geom_size[pairs[p][0]][0],
+                                  mj.geom_size[pairs[p][0]][1] if key.types[0] == 3 else 0.0,
+                                  mj.geom_size[pairs[p][1]])
+               for b, p in np.argwhere(shallow)]
+      d_ref = np.array([t[0] for t in truth]).reshape(-1)
+      n_ref = -np.array([t[1] for t in truth]).reshape(-1, 3)  # geom1 -> geom2: towards the box
+      tol = 2e-5  # f32 coordinates near 28 m carry 2e-6 each
+    else:  # box-box, plane-box: MJX's (exact for world-aligned boxes)
+      d_ref, n_ref, tol = d_mjx[shallow], n_mjx[shallow], 1e-5
+    np.testing.assert_allclose(d_ours[shallow], d_ref, atol=tol, err_msg=str(name))
+    dots = np.sum(n_ours[shallow] * n_ref, axis=-1)
+    assert dots.size == 0 or dots.min() > 0.9999, (name, dots.min())
+  # every closed-form function the task uses was checked on penetrating pairs
+  assert all(c > 0 for c in checked.values()), checked
+
+
+def test_closed_form_refuses_rotating_boxes():
+  env = envs.make("antpush")
+  xml = build_xml(env.task, env.config.physics)
+  assert 'name="wall_0"' in xml
+  collision.check_supported(mujoco.MjModel.from_xml_string(xml))
+  turned = mujoco.MjModel.from_xml_string(xml.replace('name="wall_0"', 'name="wall_0" euler="0 0 20"'))
+  with pytest.raises(ValueError, match="'wall_0' can rotate"):
+    collision.check_supported(turned)
+
+
+def test_bad_solver_and_collision_names_are_refused():
+  with pytest.raises(ValueError, match="solver='cg'.*allowed"):
+    envs.make("antpush", solver="cg")
+  with pytest.raises(ValueError, match="collision='gjk'.*allowed"):
+    envs.make("antpush", collision="gjk")
