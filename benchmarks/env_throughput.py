@@ -21,8 +21,8 @@ import envs
 from envs.maze import build_xml
 
 
-def mjx_rate(env, batch: int, steps: int) -> tuple[float, float]:
-  """(env steps/s, compile seconds) of `steps` random-action steps of `batch` envs in lax.scan."""
+def compile_rollout(env, batch: int, steps: int):
+  """(compiled fn(key) -> obs, compile seconds): `steps` random-action steps of `batch` envs."""
   def rollout(key):
     k_reset, k_act = jax.random.split(key)
     state = jax.vmap(env.reset)(jax.random.split(k_reset, batch))
@@ -36,9 +36,20 @@ def mjx_rate(env, batch: int, steps: int) -> tuple[float, float]:
   fn = jax.jit(rollout).lower(jax.random.PRNGKey(0)).compile()
   compile_s = time.perf_counter() - t0
   jax.block_until_ready(fn(jax.random.PRNGKey(1)))  # warm
+  return fn, compile_s
+
+
+def timed_rate(fn, batch: int, steps: int, key: jax.Array) -> float:
+  """Env steps/s of one call of a `compile_rollout` function."""
   t0 = time.perf_counter()
-  jax.block_until_ready(fn(jax.random.PRNGKey(2)))
-  return batch * steps / (time.perf_counter() - t0), compile_s
+  jax.block_until_ready(fn(key))
+  return batch * steps / (time.perf_counter() - t0)
+
+
+def mjx_rate(env, batch: int, steps: int) -> tuple[float, float]:
+  """(env steps/s, compile seconds) of `steps` random-action steps of `batch` envs in lax.scan."""
+  fn, compile_s = compile_rollout(env, batch, steps)
+  return timed_rate(fn, batch, steps, jax.random.PRNGKey(2)), compile_s
 
 
 def _c_worker(args) -> int:
