@@ -42,15 +42,15 @@ MJX_PHYSICS = Physics(
     layout="pairs", integrator="Euler", iterations=3, ls_iterations=4, max_contact_points=8,
     wall_geoms="torso_ankles")
 # A movable block (Push, Fall) makes every contact stiffer (solimp 0.995), and Euler at 0.02 s
-# then lets the ant jitter: 8 % more torso path than the reference in 10 s. Euler at 0.0125 s
-# (8 physics steps per control step), with the contact time constant MuJoCo uses at 0.02 s
-# (0.04), matches it; 1/60 s does not on Push. The stiff contacts need up to 8 Newton steps
-# (with MJX's 6, a rare standing ant is thrown up by 0.9), so these tasks solve with
-# envs/solver.py, which stops each env's Newton steps once they are exact (16 at most), and
-# collide with envs/collision.py's closed-form box contacts; joint damping is explicit, as in
-# the reference's RK4. Box-box adds 4 contacts.
+# then lets the ant jitter: 9 % more torso path than the reference in 10 s, and 3 % at 1/60 s.
+# Euler at 1/70 s (7 physics steps per control step), with the contact time constant MuJoCo
+# uses at 0.02 s (0.04), matches it as closely as 0.0125 s does (256 rollouts: path length
+# within 0.5 %). The stiff contacts need up to 8 Newton steps (with MJX's 6, a rare standing ant
+# is thrown up by 0.9), so these tasks solve with envs/solver.py, which stops each env's Newton
+# steps once they are exact (16 at most), and collide with envs/collision.py's closed-form box
+# contacts; joint damping is explicit, as in the reference's RK4. Box-box adds 4 contacts.
 MJX_BLOCK_PHYSICS = dataclasses.replace(
-    MJX_PHYSICS, timestep=0.0125, solref_timeconst=0.04, iterations=16, ls_iterations=4,
+    MJX_PHYSICS, timestep=0.1 / 7, solref_timeconst=0.04, iterations=16, ls_iterations=4,
     max_contact_points=12, solver="newton_exact", collision="closed_form", eulerdamp=False)
 # SPEC §1.1 as HIRO builds it: RK4 at 0.02 s, one box per cell, every ant geom colliding.
 REFERENCE_PHYSICS = Physics()

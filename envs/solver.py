@@ -15,6 +15,8 @@ penalty of the active pyramidal-cone rows) with Newton steps and no inner loop:
   that piece is solved in closed form.
 - it stops when a step leaves the active set unchanged: that step minimised the quadratic the
   Hessian was built for, which then is the cost near the solution, so the solution is exact.
+- under `vmap` it does not run every env until the slowest is done: once few are still running,
+  those are gathered into a small batch and finished there (`_newton`).
 
 Only what the ant tasks use is supported: the pyramidal cone, no friction loss, a dense mass
 matrix. `check_supported` says so for any other model.
@@ -28,6 +30,7 @@ import io
 import jax
 import jax.numpy as jnp
 import mujoco
+from flax import struct
 
 with contextlib.redirect_stdout(io.StringIO()):  # mjx prints that the optional warp backend is absent
   from mujoco import mjx
@@ -71,44 +74,124 @@ def _line_search(jaref, jv, d_efc, always, g1, g2):
   return jnp.clip(-num / jnp.maximum(den, mujoco.mjMINVAL), lo, hi)
 
 
-def newton_solve(m: mjx.Model, d: mjx.Data, iterations: int) -> mjx.Data:
-  """Newton steps until the active set stops changing (the last step was then exact), at most
-  `iterations`; sets qacc, qfrc_constraint and efc_force as MJX's solver does."""
+class _Newton(struct.PyTreeNode):
+  """The Newton loop's state for one env: jaref = J qacc - aref and resid = M (qacc - qacc_smooth)
+  move with qacc; `act` is the active set the next Hessian is built for."""
+  qacc: jax.Array
+  jaref: jax.Array
+  resid: jax.Array
+  act: jax.Array
+  done: jax.Array  # the last step left the active set unchanged: qacc is exact
+  it: jax.Array
+
+
+class _Problem(struct.PyTreeNode):
+  """One env's constraint problem, as `_newton` needs it."""
+  jac: jax.Array
+  d_efc: jax.Array
+  aref: jax.Array
+  mass: jax.Array
+  always: jax.Array  # rows active whatever their sign (equality, friction loss)
+  qacc_smooth: jax.Array
+  qfrc_smooth: jax.Array
+  qacc0: jax.Array  # the start: the warm start or qacc_smooth, whichever costs less
+
+
+def _active(p: _Problem, jaref):
+  return p.always | (jaref < 0)
+
+
+def _start(p: _Problem) -> _Newton:
+  jaref = p.jac @ p.qacc0 - p.aref
+  return _Newton(qacc=p.qacc0, jaref=jaref, resid=p.mass @ p.qacc0 - p.qfrc_smooth,
+                 act=_active(p, jaref), done=jnp.array(False), it=jnp.array(0))
+
+
+def _newton_step(p: _Problem, c: _Newton) -> _Newton:
+  dact = jnp.where(c.act, p.d_efc, 0.0)
+  grad = c.resid + p.jac.T @ (dact * c.jaref)
+  hess = p.mass + (p.jac.T * dact) @ p.jac
+  search = -jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(hess), grad)
+  jv, mv = p.jac @ search, p.mass @ search
+  alpha = _line_search(c.jaref, jv, p.d_efc, p.always, search @ c.resid, search @ mv)
+  jaref = c.jaref + alpha * jv
+  act = _active(p, jaref)
+  return _Newton(qacc=c.qacc + alpha * search, jaref=jaref, resid=c.resid + alpha * mv, act=act,
+                 done=jnp.all(act == c.act), it=c.it + 1)
+
+
+def _newton(p: _Problem, iterations: int, compact: int) -> _Newton:
+  """Newton steps from `p.qacc0` until exact, at most `iterations`.
+
+  Under `vmap` a plain `while_loop` runs every env until the slowest is done. On the block
+  tasks an env needs 2.7 steps on average and the slowest of 128 needs 8, so the batched rule
+  below runs the whole batch only while more than 1/`compact` of it is still running, then
+  gathers the envs still running into a batch that small and finishes them there. Each env
+  takes the same steps either way; only the work for envs already done is saved.
+  """
+  running = lambda c: ~c.done & (c.it < iterations)
+
+  @jax.custom_batching.custom_vmap
+  def solve(p):
+    return jax.lax.while_loop(running, lambda c: _newton_step(p, c), _start(p))
+
+  @solve.def_vmap
+  def solve_batched(axis_size, in_batched, p):
+    p = jax.tree.map(lambda x, b: x if b else jnp.broadcast_to(x, (axis_size,) + x.shape),
+                     p, in_batched[0])
+    steps = jax.vmap(_newton_step)
+    k = max(1, -(-axis_size // compact))  # the envs the tail runs on
+
+    def masked_steps(p, c):  # a step for the running envs, the others kept as they are
+      run = running(c)
+      return jax.tree.map(lambda new, old: jnp.where(
+          run.reshape(run.shape + (1,) * (new.ndim - 1)), new, old), steps(p, c), c)
+
+    c = jax.lax.while_loop(lambda c: jnp.sum(running(c)) > k, lambda c: masked_steps(p, c),
+                           jax.vmap(_start)(p))
+
+    def tail(c):  # the (at most k) envs still running, in a batch of k
+      idx = jnp.argsort(~running(c), stable=True)[:k]
+      sub_p, sub = jax.tree.map(lambda x: x[idx], (p, c))
+      sub = jax.lax.while_loop(lambda s: jnp.any(running(s)), lambda s: masked_steps(sub_p, s),
+                               sub)
+      return jax.tree.map(lambda x, y: x.at[idx].set(y), c, sub)
+
+    c = jax.lax.while_loop(lambda c: jnp.any(running(c)), tail, c)
+    return c, jax.tree.map(lambda _: True, c)
+
+  return solve(p)
+
+
+def _problem(m: mjx.Model, d: mjx.Data) -> _Problem:
   impl = d._impl
   jac, d_efc, aref = impl.efc_J, impl.efc_D, impl.efc_aref
   mass = support.full_m(m, d)
-  always = jnp.arange(jac.shape[0]) < impl.ne + impl.nf
-  qacc_smooth, qfrc_smooth = d.qacc_smooth, d.qfrc_smooth
-  active = lambda jaref: always | (jaref < 0)
+  p = _Problem(jac=jac, d_efc=d_efc, aref=aref, mass=mass,
+               always=jnp.arange(jac.shape[0]) < impl.ne + impl.nf,
+               qacc_smooth=d.qacc_smooth, qfrc_smooth=d.qfrc_smooth, qacc0=d.qacc_smooth)
+  if m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_WARMSTART:
+    return p
 
   def cost(qacc):
     jaref = jac @ qacc - aref
-    dq = qacc - qacc_smooth
-    return 0.5 * dq @ (mass @ dq) + 0.5 * jnp.sum(jnp.where(active(jaref), d_efc * jaref**2, 0.0))
+    dq = qacc - p.qacc_smooth
+    return 0.5 * dq @ (mass @ dq) + 0.5 * jnp.sum(jnp.where(_active(p, jaref),
+                                                            d_efc * jaref**2, 0.0))
 
-  def body(carry):  # jaref = J qacc - aref and resid = M (qacc - qacc_smooth) move with qacc
-    qacc, jaref, resid, act, _, it = carry
-    dact = jnp.where(act, d_efc, 0.0)
-    grad = resid + jac.T @ (dact * jaref)
-    hess = mass + (jac.T * dact) @ jac
-    search = -jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(hess), grad)
-    jv, mv = jac @ search, mass @ search
-    alpha = _line_search(jaref, jv, d_efc, always, search @ resid, search @ mv)
-    jaref = jaref + alpha * jv
-    new_act = active(jaref)
-    return (qacc + alpha * search, jaref, resid + alpha * mv, new_act, jnp.all(new_act == act),
-            it + 1)
+  return p.replace(qacc0=jnp.where(cost(d.qacc_warmstart) < cost(p.qacc_smooth),
+                                   d.qacc_warmstart, p.qacc_smooth))
 
-  qacc = qacc_smooth
-  if not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_WARMSTART:
-    qacc = jnp.where(cost(d.qacc_warmstart) < cost(qacc_smooth), d.qacc_warmstart, qacc_smooth)
-  jaref = jac @ qacc - aref
-  init = (qacc, jaref, mass @ qacc - qfrc_smooth, active(jaref), jnp.array(False), jnp.array(0))
-  qacc, jaref, _, act, _, _ = jax.lax.while_loop(
-      lambda c: ~c[4] & (c[5] < iterations), body, init)
 
-  efc_force = -jnp.where(act, d_efc, 0.0) * jaref
-  return d.tree_replace({"qacc": qacc, "qfrc_constraint": jac.T @ efc_force,
+def newton_solve(m: mjx.Model, d: mjx.Data, iterations: int, compact: int = 8) -> mjx.Data:
+  """Newton steps until the active set stops changing (the last step was then exact), at most
+  `iterations`; sets qacc, qfrc_constraint and efc_force as MJX's solver does. Under `vmap`,
+  once no more than 1/`compact` of the batch is still running, only those envs go on
+  (`_newton`); `compact=1` runs the whole batch to the end."""
+  p = _problem(m, d)
+  c = _newton(p, iterations, compact)
+  efc_force = -jnp.where(c.act, p.d_efc, 0.0) * c.jaref
+  return d.tree_replace({"qacc": c.qacc, "qfrc_constraint": p.jac.T @ efc_force,
                          "_impl.efc_force": efc_force})
 
 

@@ -54,6 +54,39 @@ def test_exact_newton_matches_converged_mjx_solver(task):
   assert float(force_err.max()) < 1e-3
 
 
+@pytest.mark.parametrize("task", ["antpush", "antfall"])
+def test_batched_newton_finishes_the_slow_envs_alone_with_the_same_steps(task):
+  """Under vmap the solver stops stepping the whole batch once at most 1/compact of it is still
+  running and finishes those envs in a small batch. Every env must take exactly the steps it
+  takes when the whole batch runs to the end (compact=1) or when it is solved alone (lax.map),
+  and land on the same qacc. The states must leave a few slow envs, so that the small
+  batch ran."""
+  env = envs.make(task)
+  m = env.mjx_model
+  data = jax.jit(lambda k: _rollout_states(env, 64, 30, k))(jax.random.PRNGKey(4))
+
+  def smooth_terms(d):
+    with collision.patched():
+      d = forward.fwd_position(m, d)
+    return forward.fwd_acceleration(m, forward.fwd_actuation(m, forward.fwd_velocity(m, d)))
+
+  d = jax.jit(jax.vmap(smooth_terms))(data)
+  cap = env.config.physics.iterations
+  run = lambda compact: jax.vmap(lambda d: solver._newton(solver._problem(m, d), cap, compact))
+  whole, compacted = jax.jit(run(1))(d), jax.jit(run(8))(d)
+  alone = jax.jit(lambda d: jax.lax.map(
+      lambda x: solver._newton(solver._problem(m, x), cap, 8), d))(d)
+  its = np.asarray(whole.it)
+  # the small batch ran if, after some step, 1 to 64 / 8 envs were still running
+  assert any(0 < (its > t).sum() <= 8 for t in range(its.max())), np.bincount(its)
+  np.testing.assert_array_equal(np.asarray(compacted.it), its)
+  np.testing.assert_array_equal(np.asarray(alone.it), its)
+  assert bool(np.all(np.asarray(compacted.done)))
+  scale = jnp.linalg.norm(whole.qacc, axis=1) + 1e-3
+  for other in (compacted, alone):
+    assert float((jnp.linalg.norm(other.qacc - whole.qacc, axis=1) / scale).max()) < 1e-4
+
+
 def _random_poses(env, key, n):
   mj, task = env.mj_model, env.task.name
   floor = 4.0 if task == "antfall" else 0.0
