@@ -32,18 +32,23 @@ def _rollout_states(env, n, steps, key):
   return jax.lax.scan(body, states, jax.random.split(jax.random.fold_in(key, 1), steps))[0].data
 
 
-@pytest.mark.parametrize("task", ["antpush", "antfall"])
-def test_exact_newton_matches_converged_mjx_solver(task):
+def _solver_inputs(task, key):
+  """The env, its mjx model and 64 rollout states with everything the solver reads computed."""
   env = envs.make(task)
   m = env.mjx_model
-  data = jax.jit(lambda k: _rollout_states(env, 64, 30, k))(jax.random.PRNGKey(3))
+  data = jax.jit(lambda k: _rollout_states(env, 64, 30, k))(key)
 
   def smooth_terms(d):
     with collision.patched():
       d = forward.fwd_position(m, d)
     return forward.fwd_acceleration(m, forward.fwd_actuation(m, forward.fwd_velocity(m, d)))
 
-  d = jax.jit(jax.vmap(smooth_terms))(data)
+  return env, m, jax.jit(jax.vmap(smooth_terms))(data)
+
+
+@pytest.mark.parametrize("task", ["antpush", "antfall"])
+def test_exact_newton_matches_converged_mjx_solver(task):
+  env, m, d = _solver_inputs(task, jax.random.PRNGKey(3))
   ours = jax.jit(jax.vmap(lambda d: solver.newton_solve(m, d, env.config.physics.iterations)))(d)
   m_full = m.tree_replace({"opt.iterations": 100, "opt.ls_iterations": 50})
   full = jax.jit(jax.vmap(lambda d: mjx_solver.solve(m_full, d)))(d)
@@ -61,16 +66,7 @@ def test_batched_newton_finishes_the_slow_envs_alone_with_the_same_steps(task):
   takes when the whole batch runs to the end (compact=1) or when it is solved alone (lax.map),
   and land on the same qacc. The states must leave a few slow envs, so that the small
   batch ran."""
-  env = envs.make(task)
-  m = env.mjx_model
-  data = jax.jit(lambda k: _rollout_states(env, 64, 30, k))(jax.random.PRNGKey(4))
-
-  def smooth_terms(d):
-    with collision.patched():
-      d = forward.fwd_position(m, d)
-    return forward.fwd_acceleration(m, forward.fwd_actuation(m, forward.fwd_velocity(m, d)))
-
-  d = jax.jit(jax.vmap(smooth_terms))(data)
+  env, m, d = _solver_inputs(task, jax.random.PRNGKey(4))
   cap = env.config.physics.iterations
   run = lambda compact: jax.vmap(lambda d: solver._newton(solver._problem(m, d), cap, compact))
   whole, compacted = jax.jit(run(1))(d), jax.jit(run(8))(d)
