@@ -92,6 +92,8 @@ class MazeEnv:
     if config.physics.solver not in ("mjx", "newton_exact"):
       raise ValueError(f"solver={config.physics.solver!r}; allowed: 'mjx', 'newton_exact'")
     self.mj_model = mujoco.MjModel.from_xml_string(build_xml(task, config.physics))
+    if config.physics.solver_compact < 1:
+      raise ValueError(f"solver_compact={config.physics.solver_compact}; allowed: an int >= 1")
     if config.physics.solver == "newton_exact":
       solver.check_supported(self.mj_model)
     if config.physics.collision not in ("mjx", "closed_form"):
@@ -193,7 +195,7 @@ class MazeEnv:
     p = self.config.physics
     with collision.patched() if p.collision == "closed_form" else contextlib.nullcontext():
       if p.solver == "newton_exact":
-        return solver.step(self.mjx_model, data, p.iterations)
+        return solver.step(self.mjx_model, data, p.iterations, p.solver_compact)
       return mjx.step(self.mjx_model, data)
 
   def _obs(self, data: mjx.Data, step: jax.Array) -> jax.Array:

@@ -35,9 +35,13 @@ class Physics:
   iterations: int = 100
   ls_iterations: int = 50
   # "mjx": MuJoCo's (MJX's) Newton solver. "newton_exact": envs/solver.py, the same Newton steps
-  # with an exact line search and no loops, `iterations` of them (MJX step only; MuJoCo C and
+  # with an exact line search, until exact or `iterations` of them (MJX step only; MuJoCo C and
   # the reference always use MuJoCo's own solver).
   solver: str = "mjx"
+  # solver="newton_exact" under vmap: once at most 1/solver_compact of the batch is still
+  # running, only those envs go on, in a batch that small (1: the whole batch to the slowest).
+  # It changes no env's steps, only the work spent on envs already done.
+  solver_compact: int = 8
   # "mjx": MJX's collision functions. "closed_form": envs/collision.py's for sphere, capsule and
   # box against world-aligned boxes (MJX step only).
   collision: str = "mjx"

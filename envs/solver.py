@@ -157,7 +157,10 @@ def _newton(p: _Problem, iterations: int, compact: int) -> _Newton:
                                sub)
       return jax.tree.map(lambda x, y: x.at[idx].set(y), c, sub)
 
-    c = jax.lax.while_loop(lambda c: jnp.any(running(c)), tail, c)
+    # Each round finishes the k envs it takes, so axis_size rounds always suffice; the bound
+    # only keeps a broken round from looping for ever.
+    c, _ = jax.lax.while_loop(lambda cr: jnp.any(running(cr[0])) & (cr[1] < axis_size),
+                              lambda cr: (tail(cr[0]), cr[1] + 1), (c, jnp.array(0)))
     return c, jax.tree.map(lambda _: True, c)
 
   return solve(p)
@@ -195,7 +198,7 @@ def newton_solve(m: mjx.Model, d: mjx.Data, iterations: int, compact: int = 8) -
                          "_impl.efc_force": efc_force})
 
 
-def step(m: mjx.Model, d: mjx.Data, iterations: int) -> mjx.Data:
+def step(m: mjx.Model, d: mjx.Data, iterations: int, compact: int = 8) -> mjx.Data:
   """`mjx.step` (Euler) with `newton_solve` in place of MJX's solver."""
   d = forward.fwd_position(m, d)
   d = sensor.sensor_pos(m, d)
@@ -206,6 +209,6 @@ def step(m: mjx.Model, d: mjx.Data, iterations: int) -> mjx.Data:
   if d._impl.efc_J.size == 0:
     d = d.replace(qacc=d.qacc_smooth)
   else:
-    d = newton_solve(m, d, iterations)
+    d = newton_solve(m, d, iterations, compact)
     d = sensor.sensor_acc(m, d)
   return forward.euler(m, d)

@@ -174,3 +174,5 @@ def test_bad_solver_and_collision_names_are_refused():
     envs.make("antpush", solver="cg")
   with pytest.raises(ValueError, match="collision='gjk'.*allowed"):
     envs.make("antpush", collision="gjk")
+  with pytest.raises(ValueError, match="solver_compact=0; allowed: an int >= 1"):
+    envs.make("antpush", solver_compact=0)
