@@ -3,13 +3,18 @@
     python experiments/compare.py OUT1 OUT2 ... [--out compare]
 
 Each OUT is a folder run.py wrote. Writes <out>/learning_curves.png and <out>/best_final.png
-and prints final and best success (mean, IQM, 95 % CI across seeds) per run and eval goal.
+and prints final and best success (mean, IQM, 95 % CI across seeds) per run and eval goal, and
+the time to success: how many seeds reached success >= 0.8 at some evaluation, and the median
+env steps and wall-clock minutes (the run's `seconds` column, compile included) of their first
+such evaluation.
 """
 
 import argparse
 import json
 import os
 import sys
+
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
@@ -21,6 +26,17 @@ def label_of(folder):
   with open(os.path.join(folder, "config.yaml")) as f:
     c = yaml.safe_load(f)
   return f"{c['algo']} ({os.path.basename(os.path.normpath(folder))})"
+
+
+def time_to_success(summary, goal) -> tuple[int, str, str]:
+  """(seeds that reached the threshold, median steps, median minutes) for one eval goal; '-'
+  where no seed reached it, or where the run predates the `seconds` column."""
+  first = summary.get("first_success", {}).get(goal, {"steps": [], "seconds": []})
+  steps = [x for x in first["steps"] if x is not None]
+  secs = [x for x in first["seconds"] if x is not None]
+  med = lambda v: float(np.median(v))
+  return (len(steps), f"{med(steps):.0f}" if steps else "-",
+          f"{med(secs) / 60:.1f}" if secs else "-")
 
 
 def main(argv):
@@ -43,12 +59,16 @@ def main(argv):
   results.plot_learning_curves(list(zip(labels, rows)), os.path.join(a.out, "learning_curves.png"))
   results.plot_best_final(list(zip(labels, summaries)), os.path.join(a.out, "best_final.png"))
   print(f"{'run':34s} {'goal':8s} {'steps':>8s} {'seeds':>5s} {'final mean':>10s} {'IQM':>5s} "
-        f"{'95% CI':>11s} {'best mean':>9s}")
+        f"{'95% CI':>11s} {'best mean':>9s} {'reached':>7s} {'steps to':>9s} {'min to':>7s}")
   for label, s in zip(labels, summaries):
     for g in s["final_success"]:
       f, b = s["stats"]["final_success"][g], s["stats"]["best_success"][g]
+      n, steps, minutes = time_to_success(s, g)
       print(f"{label:34s} {g:8s} {s['step']:8d} {s['seeds']:5d} {f['mean']:10.2f} "
-            f"{f['iqm']:5.2f} {f['ci95'][0]:5.2f}-{f['ci95'][1]:4.2f} {b['mean']:9.2f}")
+            f"{f['iqm']:5.2f} {f['ci95'][0]:5.2f}-{f['ci95'][1]:4.2f} {b['mean']:9.2f} "
+            f"{str(n) + '/' + str(s['seeds']):>7s} {steps:>9s} {minutes:>7s}")
+  print("reached: seeds with success >= 0.8 at some evaluation; steps to, min to: the median "
+        "over those seeds of the first such evaluation's env steps and wall-clock minutes")
   print(f"figures in {os.path.abspath(a.out)}/")
   return 0
 

@@ -14,13 +14,13 @@ from scipy import stats
 
 
 def read_rows(path: str) -> list[dict]:
-  """metrics.csv as dicts with numbers parsed (goal names stay strings)."""
+  """metrics.csv as dicts with numbers parsed (goal names stay strings, empty cells None)."""
   with open(path) as f:
     rows = list(csv.DictReader(f))
   for r in rows:
     for k, v in r.items():
       if k != "goal":
-        r[k] = int(v) if k in ("step", "seed") else float(v)
+        r[k] = None if v == "" else int(v) if k in ("step", "seed") else float(v)
   return rows
 
 
@@ -34,8 +34,25 @@ def seed_stats(values, n_boot: int = 2000, seed: int = 0) -> dict:
           "ci95": [float(lo), float(hi)]}
 
 
+FIRST_SUCCESS_THRESHOLD = 0.8  # issue 13: "time to success" is the first evaluation at >= 0.8
+
+
+def first_success(rows, goal_names, seeds, threshold: float = FIRST_SUCCESS_THRESHOLD) -> dict:
+  """Per eval goal, lists over seeds: the env steps and the wall-clock seconds (the `seconds`
+  column; None in runs written before it existed) of the first evaluation whose success is
+  >= `threshold`, or None where no evaluation reached it."""
+  out = {g: {"steps": [None] * seeds, "seconds": [None] * seeds} for g in goal_names}
+  for r in sorted(rows, key=lambda r: r["step"]):
+    f = out[r["goal"]]
+    if r["success"] >= threshold and f["steps"][r["seed"]] is None:
+      f["steps"][r["seed"]] = r["step"]
+      f["seconds"][r["seed"]] = r.get("seconds")
+  return out
+
+
 def summarize(rows, goal_names, seeds) -> dict:
-  """final_success and best_success per eval goal (lists over seeds), plus their statistics."""
+  """final_success and best_success per eval goal (lists over seeds), plus their statistics,
+  and `first_success` (see there) with its threshold."""
   final = {g: [0.0] * seeds for g in goal_names}
   best = {g: [0.0] * seeds for g in goal_names}
   last_step = max(r["step"] for r in rows)
@@ -47,6 +64,8 @@ def summarize(rows, goal_names, seeds) -> dict:
   return {"final_success": final, "best_success": best,
           "stats": {"final_success": {g: seed_stats(v) for g, v in final.items()},
                     "best_success": {g: seed_stats(v) for g, v in best.items()}},
+          "first_success": first_success(rows, goal_names, seeds),
+          "first_success_threshold": FIRST_SUCCESS_THRESHOLD,
           "step": last_step, "seeds": seeds}
 
 

@@ -3,7 +3,9 @@
     python experiments/run.py env=pointmaze algo=hiro seeds=2 steps=150000 out=DIR
     python experiments/run.py env=antmaze seeds=10 train.num_envs=4 hyper.lo.critic_lr=3e-4
 
-Overrides are Hydra's key=value: `env=` and `algo=` pick experiments/configs/{env,algo}/*.yaml,
+Overrides are Hydra's key=value: `env=`, `algo=` and `schedule=` pick
+experiments/configs/{env,algo,schedule}/*.yaml (schedule=paper, the default, is SPEC's; fast is
+the CPU schedule of docs/schedules.md),
 any other key is a path in experiments/configs/config.yaml. The run goes block by block (one
 block = `eval_every` env steps per seed, then an evaluation) through one compiled program, and
 rewrites these after every block, so a stopped run keeps what it had:
@@ -32,6 +34,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
+GROUPS = ("env", "algo", "schedule")  # config groups: `key=name` picks configs/<key>/<name>.yaml
 
 
 class UsageError(Exception):
@@ -49,7 +52,7 @@ def compose(overrides: list[str]):
     if "=" not in o:
       raise UsageError(f"argument {o!r} is not key=value")
     key, value = o.split("=", 1)
-    if key in ("env", "algo"):
+    if key in GROUPS:
       allowed = sorted(f[:-5] for f in os.listdir(os.path.join(CONFIG_DIR, key))
                        if f.endswith(".yaml"))
       if value not in allowed:
@@ -239,6 +242,7 @@ def from_checkpoint(manager, step, abstract_state):
 
 
 def main(argv: list[str]) -> int:
+  t_start = time.perf_counter()  # the `seconds` column counts from here: compile included
   try:
     cfg = compose(argv)
     env, trainer, hyper, blocks = build(cfg)
@@ -261,13 +265,18 @@ def main(argv: list[str]) -> int:
   manager = ocp.CheckpointManager(
       ckpt_dir, options=ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints))
   names = list(env.eval_goal_names)
-  rows, start = [], 0
+  rows, start, seconds_before = [], 0, 0.0
   if cfg.resume:
     start = latest_checkpoint(ckpt_dir)
     state = from_checkpoint(manager, start, jax.eval_shape(init, keys, hyper))
     done_steps = start * cfg.eval_every
     rows = [r for r in results.read_rows(os.path.join(out, "metrics.csv"))
             if r["step"] <= done_steps]
+    # a resumed run's clock goes on from where the kept rows left it (rows written before the
+    # column existed get an empty one)
+    for r in rows:
+      r.setdefault("seconds", None)
+    seconds_before = max((r["seconds"] or 0.0 for r in rows), default=0.0)
     print(f"resuming {out} from its checkpoint at {done_steps} env steps per seed")
   else:
     with open(os.path.join(out, "config.yaml"), "w") as f:
@@ -275,16 +284,17 @@ def main(argv: list[str]) -> int:
     state = init(keys, hyper)
   bar = tqdm(total=blocks * cfg.eval_every, initial=start * cfg.eval_every, unit="step",
              desc=f"{cfg.env}/{cfg.algo}", dynamic_ncols=True)
-  t_start, steps_start = time.perf_counter(), start * cfg.eval_every
+  t_loop, steps_start = time.perf_counter(), start * cfg.eval_every
   for b in range(start, blocks):
     state, m = block(state, np.int32(b))
     m = jax.device_get(m)
     step = int(m["steps"][0])
+    seconds = seconds_before + time.perf_counter() - t_start
     losses = {k: m[k] for k in m if k.endswith(("_critic", "_actor", "_subgoals"))
               or k in ("physics_resets", "nonfinite_losses", "nonfinite_params")}
     for s in range(seeds):
       for gi, g in enumerate(names):
-        rows.append({"step": step, "seed": s, "goal": g,
+        rows.append({"step": step, "seconds": round(seconds, 2), "seed": s, "goal": g,
                      "success": float(m["success"][s, gi]),
                      "any_success": float(m["any_success"][s, gi]),
                      "return": float(m["return"][s, gi]),
@@ -311,7 +321,7 @@ def main(argv: list[str]) -> int:
       manager.save(b + 1, args=ocp.args.StandardSave(to_checkpoint(state)))
       manager.wait_until_finished()
     bar.update(cfg.eval_every)
-    rate = (step - steps_start) * seeds / (time.perf_counter() - t_start)
+    rate = (step - steps_start) * seeds / (time.perf_counter() - t_loop)
     bar.set_postfix({"env steps/s": f"{rate:.0f}",
                      **{g: f"{np.mean(m['success'][:, gi]):.2f}" for gi, g in enumerate(names)}})
   bar.close()

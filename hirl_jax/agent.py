@@ -53,6 +53,7 @@ class TD3Nets:
   loss: str = "mse"
   q_bound: float | None = None  # critics in [-q_bound, 0] (HAC)
   use_targets: bool = True  # False: TD targets from the online networks (HAC)
+  fused_critic: bool = False  # the twin critics' layers stacked, one op each (td3.TwinCritic)
 
   @property
   def actor(self) -> td3.Actor:
@@ -60,7 +61,7 @@ class TD3Nets:
 
   @property
   def critic(self) -> td3.TwinCritic:
-    return td3.TwinCritic(tuple(self.hidden), self.q_bound)
+    return td3.TwinCritic(tuple(self.hidden), self.q_bound, self.fused_critic)
 
   @property
   def lo(self) -> jax.Array:
@@ -76,6 +77,10 @@ class TD3Nets:
 
   def q(self, critic_params, obs, action):
     return self.critic.apply(critic_params, obs, action)
+
+  def q1(self, critic_params, obs, action):
+    """Q1 alone, without evaluating Q2."""
+    return td3.twin_q1(self.critic, critic_params, obs, action)
 
 
 def _adam(lr):
@@ -144,8 +149,7 @@ def actor_step(nets: TD3Nets, st: TD3State, obs: jax.Array, hp: TD3Hyper,
 
   def loss_fn(p):
     a = nets.act(p, obs)
-    q1, _ = nets.q(st.critic, obs, a)
-    return loss_of_action(a, q1)
+    return loss_of_action(a, nets.q1(st.critic, obs, a))
 
   loss, grads = jax.value_and_grad(loss_fn)(st.actor)
   updates, opt = _adam(hp.actor_lr).update(grads, st.actor_opt, st.actor)

@@ -38,19 +38,48 @@ class Actor(nn.Module):
 
 class TwinCritic(nn.Module):
   """Q1(s, a), Q2(s, a): two independent MLPs on [s, a]. With `bound` = H the outputs are
-  -H sigmoid(f), i.e. in [-H, 0] (HAC's bounded critic)."""
+  -H sigmoid(f), i.e. in [-H, 0] (HAC's bounded critic).
+
+  `fused=True` keeps the two MLPs' params stacked on a leading axis of 2 under "q" (flax
+  `nn.vmap`), so each layer of both critics is one XLA op: the first layer, whose input both
+  share, is one matmul of width 2 x hidden, the others batched matmuls. The default keeps them
+  as two modules "q1" and "q2" (on this CPU the fused layout is not faster:
+  `benchmarks/critic_layout.py`). The functions are the same (`fuse_twin_params`
+  converts; `tests/test_td3_buffer.py` checks outputs and gradients); the independent
+  initialisation of the two critics is the same distribution, not the same draws."""
 
   hidden: Sequence[int] = (300, 300)
   bound: float | None = None
+  fused: bool = False
 
   @nn.compact
   def __call__(self, obs, action):
     x = jnp.concatenate([obs, action], axis=-1)
-    q1 = MLP(self.hidden, 1, name="q1")(x)[..., 0]
-    q2 = MLP(self.hidden, 1, name="q2")(x)[..., 0]
+    if self.fused:
+      twins = nn.vmap(MLP, variable_axes={"params": 0}, split_rngs={"params": True},
+                      in_axes=None, out_axes=0, axis_size=2)
+      q = twins(self.hidden, 1, name="q")(x)[..., 0]
+      q1, q2 = q[0], q[1]
+    else:
+      q1 = MLP(self.hidden, 1, name="q1")(x)[..., 0]
+      q2 = MLP(self.hidden, 1, name="q2")(x)[..., 0]
     if self.bound is not None:
       q1, q2 = -self.bound * nn.sigmoid(q1), -self.bound * nn.sigmoid(q2)
     return q1, q2
+
+def twin_q1(critic: TwinCritic, params, obs, action):
+  """Q1 alone (the actor's objective): with fused params only Q1's slice is evaluated."""
+  x = jnp.concatenate([obs, action], axis=-1)
+  p = (jax.tree.map(lambda w: w[0], params["params"]["q"]) if critic.fused
+       else params["params"]["q1"])
+  q = MLP(critic.hidden, 1).apply({"params": p}, x)[..., 0]
+  return q if critic.bound is None else -critic.bound * nn.sigmoid(q)
+
+
+def fuse_twin_params(plain):
+  """`TwinCritic(fused=False)` params -> the same critics as `TwinCritic(fused=True)` params."""
+  p = plain["params"]
+  return {"params": {"q": jax.tree.map(lambda a, b: jnp.stack([a, b]), p["q1"], p["q2"])}}
 
 
 def target_policy_action(mean_action: jax.Array, key: jax.Array, noise_std, noise_clip,

@@ -61,6 +61,7 @@ class TrainConfig:
   multi_policy: bool = True  # eq. 12: the student proposes subgoals (False for hirl_noex)
   recent_window: int = 10_000  # hirl_norelabel: the student samples the newest high transitions
   merge_targets: bool = True  # eq. 10-11 merge applied to the target networks as well
+  fused_critics: bool = False  # twin critics as one stacked network (same maths; td3.TwinCritic)
 
   @property
   def hierarchical(self) -> bool:
@@ -148,14 +149,14 @@ class Trainer:
       episodes = env.config.episode_length
       self.lo_nets = TD3Nets(obs + g, env.action_size, act_lo, act_hi, cfg.hidden_lo,
                              cfg.critic_loss, q_bound=float(cfg.c) if is_hac else None,
-                             use_targets=not is_hac)
+                             use_targets=not is_hac, fused_critic=cfg.fused_critics)
       self.hi_nets = TD3Nets(obs + self.task_goal_size, g, tuple(-lim), tuple(lim), cfg.hidden_hi,
                              cfg.critic_loss,
                              q_bound=float(episodes // cfg.c) if is_hac else None,
-                             use_targets=not is_hac)
+                             use_targets=not is_hac, fused_critic=cfg.fused_critics)
     else:
       self.lo_nets = TD3Nets(obs + self.task_goal_size, env.action_size, act_lo, act_hi,
-                             cfg.hidden_lo, cfg.critic_loss)
+                             cfg.hidden_lo, cfg.critic_loss, fused_critic=cfg.fused_critics)
       self.hi_nets = None
     s = cfg.steps_per_iter
     self.n_lo_updates = int(round(cfg.update_ratio * s))

@@ -12,6 +12,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
                                 "experiments"))
 import compare  # noqa: E402
 import render  # noqa: E402
+import results  # noqa: E402
 import run  # noqa: E402
 
 TINY = ["env=pointmaze", "seeds=2", "steps=1600", "eval_every=800", "eval_episodes=2",
@@ -48,6 +49,39 @@ def test_tiny_run_writes_every_file(tiny_run):
   assert sorted(os.listdir(out / "checkpoints")) == ["1", "2"]
 
 
+def test_seconds_and_first_success(tiny_run):
+  """metrics.csv's `seconds` is the wall-clock of each evaluation since the run started,
+  compile included (so > 0 at the first and increasing); summary.json's first_success holds, per
+  goal and seed, the step and the seconds of the first evaluation at success >= 0.8, recomputed
+  here from the rows."""
+  summary = json.loads((tiny_run / "summary.json").read_text())
+  rows = results.read_rows(str(tiny_run / "metrics.csv"))
+  secs = {r["step"]: r["seconds"] for r in rows}
+  assert len({(r["step"], r["seconds"]) for r in rows}) == 2  # one clock reading per evaluation
+  assert 0 < secs[800] < secs[1600]
+  assert summary["first_success_threshold"] == 0.8
+  for g in ("16,0", "16,16", "0,16"):
+    for s in (0, 1):
+      hits = sorted(r["step"] for r in rows if r["goal"] == g and r["seed"] == s
+                    and r["success"] >= 0.8)
+      first = summary["first_success"][g]
+      assert first["steps"][s] == (hits[0] if hits else None)
+      assert first["seconds"][s] == (secs[hits[0]] if hits else None)
+
+
+def test_first_success_on_known_rows():
+  rows = [{"step": st, "seconds": 10.0 * st, "seed": sd, "goal": g, "success": v}
+          for st, sd, g, v in [(2, 0, "a", 0.9), (1, 0, "a", 0.79), (3, 0, "a", 1.0),
+                               (1, 1, "a", 0.8), (2, 1, "a", 0.2),
+                               (1, 0, "b", 0.0), (2, 0, "b", 0.5), (1, 1, "b", 0.0)]]
+  rows.append({"step": 2, "seconds": None, "seed": 1, "goal": "b", "success": 1.0})  # no clock
+  f = results.first_success(rows, ["a", "b"], 2)
+  assert f == {"a": {"steps": [2, 1], "seconds": [20.0, 10.0]},
+               "b": {"steps": [None, 2], "seconds": [None, None]}}
+  n, steps, minutes = compare.time_to_success({"first_success": f}, "a")
+  assert (n, steps, minutes) == (2, "2", "0.2")  # median of 1, 2 steps; of 10, 20 s = 0.25 min
+
+
 def test_resume_continues_from_the_checkpoint(tiny_run, tmp_path, capsys):
   """Replace the last checkpoint by one cut short and mark the first evaluation's rows:
   resuming must use checkpoint 1, keep those rows (not restart from scratch) and recompute the
@@ -74,7 +108,12 @@ def test_resume_continues_from_the_checkpoint(tiny_run, tmp_path, capsys):
   with open(tiny_run / "metrics.csv") as f:
     ref = list(csv.DictReader(f))
   assert [r["return"] for r in new if r["step"] == "800"] == ["12345.0"] * 6
-  assert [r for r in new if r["step"] == "1600"] == [r for r in ref if r["step"] == "1600"]
+  # the resumed run's clock goes on from the kept rows; everything else is as uninterrupted
+  kept = max(float(r["seconds"]) for r in new if r["step"] == "800")
+  assert all(float(r["seconds"]) > kept for r in new if r["step"] == "1600")
+  no_clock = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows
+                           if r["step"] == "1600"]
+  assert no_clock(new) == no_clock(ref)
   # a different config may not resume here, and a fresh run may not overwrite it
   assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true", "seed=1"]) == 2
   assert run.main(TINY + ["algo=hiro", f"out={out}"]) == 2
@@ -103,12 +142,33 @@ def test_compare_and_render_on_the_tiny_run(tiny_run, tmp_path, capsys):
     (["train.relabel=3"], ["train.relabel", "true or false"]),
     (["train.goal_space=xyz"], ["goal_space", "xyz"]),
     (["seeds=100000", "train.buffer_size=200000"], ["estimated memory", "GB available"]),
-    (["resume=true"], ["resume", "no run"])])
+    (["resume=true"], ["resume", "no run"]), (["schedule=nope"], ["schedule", "nope", "fast"]),
+    (["schedule=fast", "eval_every=1000"], ["eval_every", "1000", "80"])])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path):
   assert run.main(args + [f"out={tmp_path}/x"]) == 2
   err = capsys.readouterr().err.strip()
   assert len(err.splitlines()) == 1 and all(w in err for w in words), err
   assert not (tmp_path / "x").exists()  # nothing written before the input is known good
+
+
+def test_schedules_compose_and_build_without_compiling():
+  """schedule=paper is the base config unchanged; schedule=fast changes only what
+  docs/schedules.md lists, overrides the env's training settings, and builds a valid trainer."""
+  from omegaconf import OmegaConf
+  for env in ("antmaze", "pointmaze"):
+    plain = OmegaConf.to_container(run.compose([f"env={env}"]))
+    assert OmegaConf.to_container(run.compose([f"env={env}", "schedule=paper"])) == plain
+    fast = OmegaConf.to_container(run.compose([f"env={env}", "schedule=fast"]))
+    changed = {k: v for k, v in fast["train"].items() if plain["train"][k] != v}
+    assert fast["eval_episodes"] == 20 and fast["steps"] == plain["steps"]
+    _, trainer, _, _ = run.build(run.compose([f"env={env}", "schedule=fast"]))
+    cfg = trainer.cfg
+    assert (cfg.goal_space, cfg.num_envs, cfg.segments_per_iter, cfg.update_ratio) == (
+        "xy", 8, 1, 0.25)
+    assert set(changed) <= {"goal_space", "num_envs", "segments_per_iter", "update_ratio"}
+    # a quarter of the paper's updates per env step, at both levels
+    assert trainer.n_lo_updates == 0.25 * cfg.steps_per_iter
+    assert trainer.n_hi_updates == 0.25 * cfg.steps_per_iter / cfg.c
 
 
 def test_unwritable_out_is_refused(tmp_path, capsys):
@@ -170,7 +230,8 @@ def test_resume_refuses_a_folder_without_a_complete_checkpoint(tiny_run, tmp_pat
 
 def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tmp_path):
   """A real run.py process, killed with SIGKILL at a random point after its first checkpoint,
-  then resumed, ends with the uninterrupted run's metrics.csv byte for byte."""
+  then resumed, ends with the uninterrupted run's metrics.csv, every column but the wall-clock
+  `seconds` to the byte; that one goes on increasing across the cut."""
   import random
   import signal
   import subprocess
@@ -194,7 +255,16 @@ def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tmp_path):
   r = subprocess.run([sys.executable, script, *args, f"out={cut}", "resume=true"], env=env,
                      capture_output=True, text=True, timeout=600)
   assert r.returncode == 0, r.stderr[-2000:]
-  assert (cut / "metrics.csv").read_bytes() == (ref / "metrics.csv").read_bytes()
+
+  def read(path):
+    with open(path, newline="") as f:
+      return list(csv.reader(f))
+  new, old = read(cut / "metrics.csv"), read(ref / "metrics.csv")
+  col = new[0].index("seconds")
+  drop = lambda rows: [row[:col] + row[col + 1:] for row in rows]
+  assert drop(new) == drop(old)
+  secs = [float(row[col]) for row in new[1:]]
+  assert secs == sorted(secs) and secs[-1] > secs[0]
 
 
 def test_nonfinite_params_stop_the_run_and_keep_the_last_good_checkpoint(tmp_path, capsys):

@@ -1,9 +1,11 @@
-# The runner's base config: SPEC §2 (HIRO) values. `env=` and `algo=` pick a file from env/ and
-# algo/, which override what they need; any key below can be overridden as path=value.
+# The runner's base config: SPEC §2 (HIRO) values. `env=`, `algo=` and `schedule=` pick a file
+# from env/, algo/ and schedule/, which override what they need (in that order: a schedule
+# overrides the env's training settings); any key below can be overridden as path=value.
 defaults:
   - _self_
   - env: pointmaze
   - algo: hiro
+  - schedule: paper
 
 seeds: 1  # seeds run vmapped in one program
 seed: 0  # seed i uses PRNGKey(seed) split into `seeds` keys
@@ -29,6 +31,7 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   policy_delay: 2
   segments_per_iter: 2
   relabel: true
+  fused_critics: false  # twin critics as one stacked network: same maths (benchmarks/critic_layout.py)
   # HiRL (docs/hirl-defaults.md)
   t_init: 200000
   t_student: 100000

@@ -1,0 +1,29 @@
+"""The runner's schedules (experiments/configs/schedule/): the fast CPU schedule still learns."""
+
+import os
+import sys
+
+import jax
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                "experiments"))
+import run  # noqa: E402
+
+
+def test_fast_schedule_learns_pointmaze():
+  """HIRO with schedule=fast (8 envs in lockstep, a quarter of the paper's updates per env step)
+  on the point U-maze, built by the runner from its configs: success >= 0.8 on (16, 16), around
+  the first corner, in at least 3 of the last 5 evaluations of a 48k-step run, after none at the
+  first evaluation."""
+  cfg = run.compose(["env=pointmaze", "algo=hiro", "schedule=fast", "steps=48000",
+                     "eval_every=4000", "eval_episodes=10"])
+  env, trainer, hyper, _ = run.build(cfg)
+  assert (trainer.cfg.num_envs, trainer.cfg.update_ratio) == (8, 0.25)
+  _, m = jax.jit(trainer.train)(jax.random.PRNGKey(0), hyper)
+  succ = np.asarray(m["success"])  # (blocks, goals)
+  g = env.eval_goal_names.index("16,16")
+  assert succ[0, g] == 0.0, succ[:, g]
+  assert (succ[-5:, g] >= 0.8).sum() >= 3, succ[:, g]
+  for k in ("lo_critic", "lo_actor", "hi_critic", "hi_actor"):
+    assert np.isfinite(np.asarray(m[k])).all()
