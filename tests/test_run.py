@@ -143,7 +143,7 @@ def test_compare_and_render_on_the_tiny_run(tiny_run, tmp_path, capsys):
     (["train.goal_space=xyz"], ["goal_space", "xyz"]),
     (["seeds=100000", "train.buffer_size=200000"], ["estimated memory", "GB available"]),
     (["resume=true"], ["resume", "no run"]), (["schedule=nope"], ["schedule", "nope", "fast"]),
-    (["schedule=fast", "eval_every=1000"], ["eval_every", "1000", "80"])])
+    (["schedule=fast", "eval_every=1020"], ["eval_every", "1020", "40"])])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path):
   assert run.main(args + [f"out={tmp_path}/x"]) == 2
   err = capsys.readouterr().err.strip()
@@ -163,12 +163,13 @@ def test_schedules_compose_and_build_without_compiling():
     assert fast["eval_episodes"] == 20 and fast["steps"] == plain["steps"]
     _, trainer, _, _ = run.build(run.compose([f"env={env}", "schedule=fast"]))
     cfg = trainer.cfg
-    assert (cfg.goal_space, cfg.num_envs, cfg.segments_per_iter, cfg.update_ratio) == (
-        "xy", 8, 1, 0.25)
-    assert set(changed) <= {"goal_space", "num_envs", "segments_per_iter", "update_ratio"}
-    # a quarter of the paper's updates per env step, at both levels
-    assert trainer.n_lo_updates == 0.25 * cfg.steps_per_iter
-    assert trainer.n_hi_updates == 0.25 * cfg.steps_per_iter / cfg.c
+    assert (cfg.goal_space, cfg.num_envs, cfg.segments_per_iter, cfg.update_ratio,
+            cfg.hidden_lo, cfg.hidden_hi) == ("xy", 4, 1, 1.0, (128, 128), (128, 128))
+    assert set(changed) <= {"goal_space", "num_envs", "segments_per_iter", "update_ratio",
+                            "hidden_lo", "hidden_hi"}
+    # the paper's updates per env step, at both levels
+    assert trainer.n_lo_updates == cfg.steps_per_iter
+    assert trainer.n_hi_updates == cfg.steps_per_iter / cfg.c
 
 
 def test_unwritable_out_is_refused(tmp_path, capsys):

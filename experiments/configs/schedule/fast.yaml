@@ -1,9 +1,13 @@
 # @package _global_
-# A schedule for CPU users, chosen by time to success on Ant Maze (docs/schedules.md; each
-# change is a row of docs/deviations.md). It overrides the env's training settings.
-eval_episodes: 20  # per eval goal: 150 episodes of 500 steps would cost ~20 % of a block
+# A schedule for CPU users, chosen by time to success on Ant Maze among the candidates measured
+# in docs/schedules.md (each change is a row of docs/deviations.md). It overrides the env's
+# training settings. Learning here is bound by gradient steps per second, not by env steps:
+# this schedule keeps the paper's updates per env step and makes each update ~4x cheaper.
+eval_episodes: 20  # per eval goal: 50 (SPEC) would cost ~15 % of a block at this speed
 train:
   goal_space: xy  # efficient-hrl's hiro_xy: 2-D subgoals (3-D with z on Fall)
-  num_envs: 8  # env steps are cheap next to updates here: 8 envs in lockstep
-  segments_per_iter: 1  # 80 env steps per iteration, so that eval_every = 50,000 divides
-  update_ratio: 0.25  # a quarter of the paper's updates per env step: ~the same updates per second
+  hidden_lo: [128, 128]  # both levels' actors and critics; 300-300 in SPEC
+  hidden_hi: [128, 128]
+  num_envs: 4  # envs per seed in lockstep: the per-iteration overhead is shared by 4
+  segments_per_iter: 1  # 40 env steps per iteration (eval_every = 50,000 divides)
+  update_ratio: 1.0  # the paper's updates per env step
