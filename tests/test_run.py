@@ -20,6 +20,14 @@ TINY = ["env=pointmaze", "seeds=2", "steps=1600", "eval_every=800", "eval_episod
         "train.hidden_lo=[32,32]", "train.hidden_hi=[32,32]", "train.num_envs=2"]
 
 
+def _without_seconds(path):
+  """metrics.csv's cells as written (strings, header included), without the `seconds` column."""
+  with open(path, newline="") as f:
+    rows = list(csv.reader(f))
+  col = rows[0].index("seconds")
+  return [row[:col] + row[col + 1:] for row in rows]
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
   out = tmp_path_factory.mktemp("runs") / "hiro"
@@ -208,9 +216,11 @@ def test_parser_never_crashes():
 
 
 def test_same_seed_same_metrics_other_seed_differs(tiny_run, tmp_path):
-  """Determinism on CPU: the same config and seed write a byte-identical metrics.csv."""
+  """Determinism on CPU: the same config and seed write a metrics.csv identical to the byte in
+  every column but the wall-clock `seconds`."""
   assert run.main(TINY + ["algo=hiro", f"out={tmp_path / 'again'}"]) == 0
-  assert (tmp_path / "again" / "metrics.csv").read_bytes() == (tiny_run / "metrics.csv").read_bytes()
+  assert _without_seconds(tmp_path / "again" / "metrics.csv") == _without_seconds(
+      tiny_run / "metrics.csv")
   assert run.main(TINY + ["algo=hiro", "seed=1", f"out={tmp_path / 'other'}"]) == 0
   other = (tmp_path / "other" / "metrics.csv").read_text().splitlines()
   ref = (tiny_run / "metrics.csv").read_text().splitlines()
@@ -256,15 +266,8 @@ def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tmp_path):
   r = subprocess.run([sys.executable, script, *args, f"out={cut}", "resume=true"], env=env,
                      capture_output=True, text=True, timeout=600)
   assert r.returncode == 0, r.stderr[-2000:]
-
-  def read(path):
-    with open(path, newline="") as f:
-      return list(csv.reader(f))
-  new, old = read(cut / "metrics.csv"), read(ref / "metrics.csv")
-  col = new[0].index("seconds")
-  drop = lambda rows: [row[:col] + row[col + 1:] for row in rows]
-  assert drop(new) == drop(old)
-  secs = [float(row[col]) for row in new[1:]]
+  assert _without_seconds(cut / "metrics.csv") == _without_seconds(ref / "metrics.csv")
+  secs = [float(r["seconds"]) for r in csv.DictReader(open(cut / "metrics.csv"))]
   assert secs == sorted(secs) and secs[-1] > secs[0]
 
 

@@ -14,9 +14,9 @@ import run  # noqa: E402
 def test_fast_schedule_learns_pointmaze():
   """HIRO with schedule=fast (2-D subgoals, 128-128 networks, 4 envs in lockstep, one
   segment per iteration) on the point U-maze, built by the runner from its configs: success >= 0.8 on (16, 16), around
-  the first corner, in at least 3 of the last 5 evaluations of a 48k-step run, after none at the
-  first evaluation."""
-  cfg = run.compose(["env=pointmaze", "algo=hiro", "schedule=fast", "steps=48000",
+  the first corner, in at least 3 of the last 5 evaluations of a 24k-step run, after none at the
+  first evaluation (seeds 0 and 1 first got there at 12k and 8k steps)."""
+  cfg = run.compose(["env=pointmaze", "algo=hiro", "schedule=fast", "steps=24000",
                      "eval_every=4000", "eval_episodes=10"])
   env, trainer, hyper, _ = run.build(cfg)
   assert (trainer.cfg.num_envs, trainer.cfg.segments_per_iter, trainer.cfg.update_ratio) == (
