@@ -63,9 +63,13 @@ class TwinCritic(nn.Module):
     else:
       q1 = MLP(self.hidden, 1, name="q1")(x)[..., 0]
       q2 = MLP(self.hidden, 1, name="q2")(x)[..., 0]
-    if self.bound is not None:
-      q1, q2 = -self.bound * nn.sigmoid(q1), -self.bound * nn.sigmoid(q2)
-    return q1, q2
+    return _bounded(q1, self.bound), _bounded(q2, self.bound)
+
+
+def _bounded(q, bound):
+  """-bound sigmoid(q) (HAC's critic range [-bound, 0]); q itself when bound is None."""
+  return q if bound is None else -bound * nn.sigmoid(q)
+
 
 def twin_q1(critic: TwinCritic, params, obs, action):
   """Q1 alone (the actor's objective): with fused params only Q1's slice is evaluated."""
@@ -73,7 +77,7 @@ def twin_q1(critic: TwinCritic, params, obs, action):
   p = (jax.tree.map(lambda w: w[0], params["params"]["q"]) if critic.fused
        else params["params"]["q1"])
   q = MLP(critic.hidden, 1).apply({"params": p}, x)[..., 0]
-  return q if critic.bound is None else -critic.bound * nn.sigmoid(q)
+  return _bounded(q, critic.bound)
 
 
 def fuse_twin_params(plain):
