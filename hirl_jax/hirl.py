@@ -61,6 +61,7 @@ def alpha_q_schedule(phase_progress, alpha_q_max) -> jax.Array:
   return alpha_q_max * jnp.clip(phase_progress, 0.0, 1.0)
 
 
-def beta_schedule(train_progress, beta_start, beta_end) -> jax.Array:
-  """beta falls linearly from beta_start at the first merge to beta_end at the end of training."""
-  return beta_start + (beta_end - beta_start) * jnp.clip(train_progress, 0.0, 1.0)
+def beta_schedule(merge_progress, beta_start, beta_end) -> jax.Array:
+  """beta falls linearly from beta_start at the first merge (progress 0) to beta_end at the last
+  merge (progress 1); the trainer's merge_beta gives progress = (k - 1) / (merges - 1)."""
+  return beta_start + (beta_end - beta_start) * jnp.clip(merge_progress, 0.0, 1.0)

@@ -443,20 +443,34 @@ class Trainer:
     return st, {"hi_critic": l_h.mean(), "hi_actor": a_h.mean(), "student_critic": l_s.mean(),
                 "student_actor": a_s.mean()}
 
-  def _new_phase(self, st: TrainState, t):
-    """A phase boundary: merge the finished student into the high level (eq. 10-11; none at the
-    first boundary, t = t_init), then start a fresh student from a new key."""
-    cfg, hp = self.cfg, st.hyper
-    progress = (t - cfg.t_init) / max(cfg.total_steps - cfg.t_init, 1)
-    beta = jnp.where(t > cfg.t_init, hirl.beta_schedule(progress, hp.beta_start, hp.beta_end), 0.0)
+  @property
+  def n_phases(self) -> int:
+    """Student phases that fit the run: phase k runs from t_init + k t_student to
+    t_init + (k + 1) t_student, and a phase that cannot finish by total_steps is not started."""
+    cfg = self.cfg
+    return max((cfg.total_steps - cfg.t_init) // cfg.t_student, 0)
+
+  def merge_beta(self, k, hp: Hyper):
+    """beta of the merge that ends phase k (1 .. n_phases): beta_start at the first merge,
+    beta_end at the last, linear in between (docs/hirl-defaults.md)."""
+    progress = (k - 1) / max(self.n_phases - 1, 1)
+    return hirl.beta_schedule(progress, hp.beta_start, hp.beta_end)
+
+  def _start_phase(self, st: TrainState):
+    """A phase starts: a fresh student (params and Adam state) from a new key."""
+    key, k_new = jax.random.split(st.key)
+    return st.replace(key=key, student=td3_init(self.hi_nets, k_new, st.hyper.hi))
+
+  def _end_phase(self, st: TrainState, k):
+    """Phase k ends: merge its student into the high level (eq. 10-11)."""
+    beta = self.merge_beta(k, st.hyper)
     hi, stu = st.hi, st.student
     hi = hi.replace(actor=hirl.eq10_11_merge(hi.actor, stu.actor, beta),
                     critic=hirl.eq10_11_merge(hi.critic, stu.critic, beta))
-    if cfg.merge_targets:
+    if self.cfg.merge_targets:
       hi = hi.replace(actor_target=hirl.eq10_11_merge(hi.actor_target, stu.actor_target, beta),
                       critic_target=hirl.eq10_11_merge(hi.critic_target, stu.critic_target, beta))
-    key, k_new = jax.random.split(st.key)
-    return st.replace(key=key, hi=hi, student=td3_init(self.hi_nets, k_new, hp.hi))
+    return st.replace(hi=hi)
 
   def _zero_losses(self):
     names = ["lo_critic", "lo_actor"]
@@ -474,10 +488,11 @@ class Trainer:
     t = it * cfg.steps_per_iter
     warm = t < cfg.warmup_steps
     student_on = jnp.asarray(False)
-    if cfg.student:
-      student_on = t >= cfg.t_init
+    if cfg.student:  # a student acts and is merged only inside a phase (n_phases)
+      phases_end = cfg.t_init + self.n_phases * cfg.t_student
+      student_on = (t >= cfg.t_init) & (t < phases_end)
       phase_start = student_on & ((t - cfg.t_init) % cfg.t_student == 0)
-      st = jax.lax.cond(phase_start, self._new_phase, lambda s, _: s, st, t)
+      st = jax.lax.cond(phase_start, self._start_phase, lambda s: s, st)
     key, k_seg, k_upd = jax.random.split(st.key, 3)
     st = st.replace(key=key)
 
@@ -492,6 +507,12 @@ class Trainer:
     n_student = counts["student"]
     st, losses = jax.lax.cond(warm, lambda s, k: (s, self._zero_losses()),
                               lambda s, k: self._update(s, k, t), st, k_upd)
+    if cfg.student:  # the phase that ends with this iteration's updates is merged now
+      t_next = t + cfg.steps_per_iter
+      k_end = (t_next - cfg.t_init) // cfg.t_student
+      phase_end = ((t_next > cfg.t_init) & (t_next <= phases_end)
+                   & ((t_next - cfg.t_init) % cfg.t_student == 0))
+      st = jax.lax.cond(phase_end, self._end_phase, lambda s, _: s, st, k_end)
     st = st.replace(steps=st.steps + cfg.steps_per_iter)
     bad_loss = jnp.logical_not(jnp.all(jnp.isfinite(jnp.stack(list(losses.values())))))
     logs = {**losses, "updated": jnp.logical_not(warm), "physics_resets": counts["resets"],
@@ -614,6 +635,9 @@ def _validate(env, cfg: TrainConfig) -> None:
       v = getattr(cfg, k)
       if v <= 0 or v % s:
         bad(k, v, f"must be a positive multiple of the env steps per iteration ({s})")
+    if cfg.t_init + cfg.t_student > cfg.total_steps:
+      bad("t_init", cfg.t_init, f"+ t_student={cfg.t_student} must be <= total_steps="
+          f"{cfg.total_steps}: no student phase would fit the run")
     if not 0 < cfg.recent_window <= cfg.buffer_size:
       bad("recent_window", cfg.recent_window, f"must be in [1, buffer_size={cfg.buffer_size}]")
   if cfg.hierarchical:

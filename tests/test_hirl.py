@@ -82,10 +82,12 @@ def test_distillation_pulls_the_student_and_vanishes_at_alpha_zero():
     np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
-def _run_iterations(trainer, hyper, until):
-  """States after each iteration up to env step `until` (one seed)."""
-  st = jax.jit(trainer.init)(jax.random.PRNGKey(4), hyper)
-  it = jax.jit(trainer.iteration)
+def _run_iterations_vmapped(trainer, hypers, until):
+  """States after each iteration up to env step `until`, one seed per hyper setting (same key)."""
+  n = len(hypers)
+  st = jax.jit(jax.vmap(trainer.init))(jnp.stack([jax.random.PRNGKey(4)] * n),
+                                       stack_hypers(hypers))
+  it = jax.jit(jax.vmap(trainer.iteration, in_axes=(0, None)))
   states, logs = [], []
   for i in range(until // S):
     st, log = it(st, jnp.int32(i))
@@ -94,30 +96,47 @@ def _run_iterations(trainer, hyper, until):
   return states, logs
 
 
-def test_phases_fresh_students_and_exact_merge():
-  trainer = tiny("hirl")
-  hyper = Hyper(beta_start=0.4, beta_end=0.2)
-  states, logs = _run_iterations(trainer, hyper, T_INIT + T_STUDENT + S)
-  leaves = lambda p: np.concatenate([np.ravel(x) for x in jax.tree.leaves(p)])
-  i1, i2 = T_INIT // S, (T_INIT + T_STUDENT) // S  # iterations that start phases 1 and 2
-  before, first = states[i1 - 1], states[i1]
-  # phase 1 starts with a fresh student: not the init-time one, not the high level
-  assert not np.allclose(leaves(before.student.actor), leaves(first.student.actor))
-  assert not np.allclose(leaves(first.student.actor), leaves(first.hi.actor))
-  # ... and no merge at the first boundary: the high level only took its own TD3 steps
-  end1, second = states[i2 - 1], states[i2]
-  assert not np.allclose(leaves(end1.student.actor), leaves(second.student.actor))
-  # the merge at phase 2's start, by hand: beta from the schedule at t = T_INIT + T_STUDENT
-  t = T_INIT + T_STUDENT
-  beta = np.float32(0.4 + (0.2 - 0.4) * (t - T_INIT) / (trainer.cfg.total_steps - T_INIT))
-  merged = trainer._new_phase(end1, jnp.int32(t))
-  for part in ("actor", "critic", "actor_target", "critic_target"):
-    h, s = leaves(getattr(end1.hi, part)), leaves(getattr(end1.student, part))
-    np.testing.assert_allclose(leaves(getattr(merged.hi, part)), beta * s + (1 - beta) * h,
-                               rtol=1e-6, atol=1e-7)
-  # the student trains during a phase (its loss is logged) and takes part in acting
-  assert np.isfinite([float(l["student_critic"]) for l in logs[i1:]]).all()
-  assert np.mean([float(l["student_subgoals"]) for l in logs[i1:]]) > 0.2
+def test_phases_merge_in_the_loop_with_the_scheduled_beta():
+  """Two phases fit (t_init 10S, t_student 4S, 20S in all: phases 10S-14S and 14S-18S; the
+  tail 18S-20S starts none). Three settings share one key: beta = 0 at both merges (no-op
+  merges: the reference), beta_start = 0.4 at the first merge only, beta_end = 0.2 at the last
+  merge only. Each must equal the reference at every step before its merge (so nothing merges
+  at t_init or elsewhere) and, right after it, beta theta_s + (1 - beta) theta_h of the
+  reference's state at that iteration."""
+  trainer = tiny("hirl", t_student=4 * S)
+  assert trainer.n_phases == 2
+  hypers = [Hyper(beta_start=0.0, beta_end=0.0), Hyper(beta_start=0.4, beta_end=0.0),
+            Hyper(beta_start=0.0, beta_end=0.2)]
+  states, logs = _run_iterations_vmapped(trainer, hypers, trainer.cfg.total_steps)
+  leaves = lambda p, j: np.concatenate([np.ravel(x[j]) for x in jax.tree.leaves(p)])
+  parts = ("actor", "critic", "actor_target", "critic_target")
+  end1, end2 = (T_INIT + 4 * S) // S - 1, (T_INIT + 8 * S) // S - 1  # iterations ending phases
+  for j, merge_at, beta in ((1, end1, 0.4), (2, end2, 0.2)):
+    for i in range(merge_at):
+      for part in parts:
+        np.testing.assert_array_equal(leaves(getattr(states[i].hi, part), j),
+                                      leaves(getattr(states[i].hi, part), 0), err_msg=f"{i}")
+    ref = states[merge_at]
+    for part in parts:
+      h, s = leaves(getattr(ref.hi, part), 0), leaves(getattr(ref.student, part), 0)
+      np.testing.assert_allclose(leaves(getattr(ref.hi, part), j), beta * s + (1 - beta) * h,
+                                 rtol=1e-6, atol=1e-7)
+  assert float(trainer.merge_beta(1, hypers[1])) == pytest.approx(0.4)
+  assert float(trainer.merge_beta(2, hypers[2])) == pytest.approx(0.2)
+  # a fresh student at each phase start, and the student acts only inside the phases
+  frac = np.array([np.asarray(l["student_subgoals"])[0] for l in logs])
+  i_start, i_tail = T_INIT // S, (T_INIT + 8 * S) // S
+  assert (frac[:i_start] == 0).all() and (frac[i_tail:] == 0).all()
+  assert frac[i_start:i_tail].mean() > 0.2
+  for i in (i_start, i_start + 4):
+    assert not np.allclose(leaves(states[i - 1].student.actor, 0),
+                           leaves(states[i].student.actor, 0))
+  assert np.isfinite([float(np.asarray(l["student_critic"])[0]) for l in logs[i_start:]]).all()
+
+
+def test_no_phase_fits_is_a_clear_error():
+  with pytest.raises(ValueError, match="t_init=.*no student phase would fit"):
+    tiny("hirl", t_init=18 * S)
 
 
 def test_p_threshold_decides_who_acts():
