@@ -1,5 +1,7 @@
 """HiRL (SPEC §3): the equations, the phases, the merge, multi-policy interaction."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -96,42 +98,103 @@ def _run_iterations_vmapped(trainer, hypers, until):
   return states, logs
 
 
-def test_phases_merge_in_the_loop_with_the_scheduled_beta():
-  """Two phases fit (t_init 10S, t_student 4S, 20S in all: phases 10S-14S and 14S-18S; the
-  tail 18S-20S starts none). Three settings share one key: beta = 0 at both merges (no-op
-  merges: the reference), beta_start = 0.4 at the first merge only, beta_end = 0.2 at the last
-  merge only. Each must equal the reference at every step before its merge (so nothing merges
-  at t_init or elsewhere) and, right after it, beta theta_s + (1 - beta) theta_h of the
-  reference's state at that iteration."""
+# Five settings of one tiny run (same key), vmapped; two phases fit (t_init 10S, t_student 4S,
+# 20S in all: phases 10S-14S and 14S-18S; the tail 18S-20S starts none):
+# 0: beta = 0 at both merges (no-op merges: the reference); 1: beta_start = 0.4 at the first
+# merge only; 2: beta_end = 0.2 at the last merge only; 3: the defaults; 4: frozen learners
+# (learning rates 0), no high-level noise and only the student proposing (p_threshold 0).
+FROZEN = Hyper(p_threshold=0.0, hi=TD3Hyper(actor_lr=0.0, critic_lr=0.0, explore_noise=0.0))
+PHASE_HYPERS = [Hyper(beta_start=0.0, beta_end=0.0), Hyper(beta_start=0.4, beta_end=0.0),
+                Hyper(beta_start=0.0, beta_end=0.2), Hyper(), FROZEN]
+I_START, I_TAIL = T_INIT // S, (T_INIT + 8 * S) // S  # first phase's and the tail's iterations
+PHASE_STARTS = (I_START, I_START + 4)
+
+
+@functools.lru_cache(maxsize=1)
+def _phase_run():
   trainer = tiny("hirl", t_student=4 * S)
   assert trainer.n_phases == 2
-  hypers = [Hyper(beta_start=0.0, beta_end=0.0), Hyper(beta_start=0.4, beta_end=0.0),
-            Hyper(beta_start=0.0, beta_end=0.2)]
-  states, logs = _run_iterations_vmapped(trainer, hypers, trainer.cfg.total_steps)
-  leaves = lambda p, j: np.concatenate([np.ravel(x[j]) for x in jax.tree.leaves(p)])
+  return (trainer, *_run_iterations_vmapped(trainer, PHASE_HYPERS, trainer.cfg.total_steps))
+
+
+def _leaves(p, j):
+  return np.concatenate([np.ravel(x[j]) for x in jax.tree.leaves(p)])
+
+
+def test_phases_merge_in_the_loop_with_the_scheduled_beta():
+  """Settings 1 and 2 must equal the reference at every step before their merge (so nothing
+  merges at t_init or elsewhere) and, right after it, beta theta_s + (1 - beta) theta_h of the
+  reference's state at that iteration."""
+  trainer, states, logs = _phase_run()
   parts = ("actor", "critic", "actor_target", "critic_target")
   end1, end2 = (T_INIT + 4 * S) // S - 1, (T_INIT + 8 * S) // S - 1  # iterations ending phases
   for j, merge_at, beta in ((1, end1, 0.4), (2, end2, 0.2)):
     for i in range(merge_at):
       for part in parts:
-        np.testing.assert_array_equal(leaves(getattr(states[i].hi, part), j),
-                                      leaves(getattr(states[i].hi, part), 0), err_msg=f"{i}")
+        np.testing.assert_array_equal(_leaves(getattr(states[i].hi, part), j),
+                                      _leaves(getattr(states[i].hi, part), 0), err_msg=f"{i}")
     ref = states[merge_at]
     for part in parts:
-      h, s = leaves(getattr(ref.hi, part), 0), leaves(getattr(ref.student, part), 0)
-      np.testing.assert_allclose(leaves(getattr(ref.hi, part), j), beta * s + (1 - beta) * h,
+      h, s = _leaves(getattr(ref.hi, part), 0), _leaves(getattr(ref.student, part), 0)
+      np.testing.assert_allclose(_leaves(getattr(ref.hi, part), j), beta * s + (1 - beta) * h,
                                  rtol=1e-6, atol=1e-7)
-  assert float(trainer.merge_beta(1, hypers[1])) == pytest.approx(0.4)
-  assert float(trainer.merge_beta(2, hypers[2])) == pytest.approx(0.2)
-  # a fresh student at each phase start, and the student acts only inside the phases
-  frac = np.array([np.asarray(l["student_subgoals"])[0] for l in logs])
-  i_start, i_tail = T_INIT // S, (T_INIT + 8 * S) // S
-  assert (frac[:i_start] == 0).all() and (frac[i_tail:] == 0).all()
-  assert frac[i_start:i_tail].mean() > 0.2
-  for i in (i_start, i_start + 4):
-    assert not np.allclose(leaves(states[i - 1].student.actor, 0),
-                           leaves(states[i].student.actor, 0))
-  assert np.isfinite([float(np.asarray(l["student_critic"])[0]) for l in logs[i_start:]]).all()
+  assert float(trainer.merge_beta(1, PHASE_HYPERS[1])) == pytest.approx(0.4)
+  assert float(trainer.merge_beta(2, PHASE_HYPERS[2])) == pytest.approx(0.2)
+  # the student acts only inside the phases, and trains there
+  frac = np.array([np.asarray(l["student_subgoals"])[3] for l in logs])
+  assert (frac[:I_START] == 0).all() and (frac[I_TAIL:] == 0).all()
+  assert frac[I_START:I_TAIL].mean() > 0.2
+  assert np.isfinite([float(np.asarray(l["student_critic"])[3]) for l in logs[I_START:]]).all()
+
+
+def test_students_are_fresh_at_phase_starts_only():
+  """With frozen learners (setting 4) the student changes only when a phase starts, and then
+  equals td3_init from the key the loop split at that iteration. Adam's state is reset with
+  it: the default setting's student step counters restart at each phase start."""
+  trainer, states, _ = _phase_run()
+  parts = ("actor", "critic", "actor_target", "critic_target")
+  for i in range(1, len(states)):
+    fresh = i in PHASE_STARTS
+    for part in parts:
+      same = np.array_equal(_leaves(getattr(states[i].student, part), 4),
+                            _leaves(getattr(states[i - 1].student, part), 4))
+      assert same != fresh, (i, part)
+    if fresh:
+      key_before = states[i - 1].key[4]
+      want = td3_init(trainer.hi_nets, jax.random.split(key_before)[1], FROZEN.hi)
+      for part in parts:
+        np.testing.assert_array_equal(_leaves(getattr(states[i].student, part), 4),
+                                      np.concatenate([np.ravel(x) for x in
+                                                      jax.tree.leaves(getattr(want, part))]))
+  n_hi = trainer.n_hi_updates
+  count = lambda i, part: int(getattr(states[i].student, f"{part}_opt").count[3])
+  for i in range(1, len(states)):
+    for part, n in (("critic", n_hi), ("actor", n_hi // trainer.cfg.policy_delay)):
+      if i in PHASE_STARTS:
+        assert count(i, part) == n, (i, part)
+      elif i >= 4:  # after the warm-up (4S steps) every iteration takes n steps
+        assert count(i, part) == count(i - 1, part) + n, (i, part)
+
+
+def test_student_subgoals_are_the_student_actors_output():
+  """Setting 4: inside a phase every stored subgoal is the (frozen) student actor's output on
+  its row's observation, and before t_init (after the warm-up) the high level's."""
+  trainer, states, _ = _phase_run()
+  rows_per_iter = trainer.cfg.segments_per_iter * trainer.cfg.num_envs
+  buf = jax.tree.map(lambda x: np.asarray(x[4]), states[-1].hi_buf.data)
+  def check(i, learner):
+    sl = slice(i * rows_per_iter, (i + 1) * rows_per_iter)
+    obs = np.concatenate([buf["states"][sl, 0], buf["tg"][sl]], -1)
+    actor = jax.tree.map(lambda x: x[4], getattr(states[i], learner).actor)
+    np.testing.assert_allclose(buf["g"][sl], np.asarray(trainer.hi_nets.act(actor, obs)),
+                               rtol=1e-6, atol=1e-6, err_msg=f"{i} {learner}")
+  for i in range(I_START, I_TAIL):
+    check(i, "student")
+  for i in range(4, I_START):
+    check(i, "hi")
+  # the two proposers really differ, so the checks above tell them apart
+  assert not np.allclose(_leaves(states[I_START].student.actor, 4),
+                         _leaves(states[I_START].hi.actor, 4))
 
 
 def test_no_phase_fits_is_a_clear_error():

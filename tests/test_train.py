@@ -12,6 +12,7 @@ import pytest
 
 import envs
 from envs.pendulum import Pendulum
+from hirl_jax import hiro
 from hirl_jax.agent import TD3Hyper
 from hirl_jax.buffer import buffer_sample
 from hirl_jax.train import Hyper, TrainConfig, config_for_algo, make_train, stack_hypers
@@ -149,17 +150,24 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   np.testing.assert_array_equal(np.asarray(b_off.action), np.asarray(rows["g"]))
   b_on = on.high_batch(st, rows, jax.random.PRNGKey(6))
   assert not np.allclose(np.asarray(b_on.action), np.asarray(rows["g"]))
+  # ... to exactly HIRO's correction of these rows under the current low-level actor
+  policy = lambda x: on.lo_nets.act(st.lo.actor, x)
+  want = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"], rows["states"],
+                                    rows["actions"], policy, on.dims, on.limits)
+  np.testing.assert_allclose(np.asarray(b_on.action), np.asarray(want), rtol=1e-6, atol=1e-6)
   # the high-level transition: s_t and s_{t+c} with the task goal, reward 0.1 x sum of rewards
   np.testing.assert_array_equal(np.asarray(b_on.obs[:, :5]), np.asarray(rows["states"][:, 0]))
   np.testing.assert_array_equal(np.asarray(b_on.next_obs[:, :5]),
                                 np.asarray(rows["states"][:, -1]))
 
 
-def test_collected_transitions_follow_hiro():
+@pytest.mark.parametrize("scale", [0.1, 0.37])
+def test_collected_transitions_follow_hiro(scale):
   """Low rows carry the intrinsic reward and the goal transition; high rows hold c + 1 states
-  whose ends are the low rows' s and s', and the scaled sum of task rewards is negative."""
+  whose ends are the low rows' s and s', and high_reward_scale x the sum of the c task rewards
+  (-||xy - goal|| after each step)."""
   trainer = _tiny()
-  st = jax.jit(trainer.init)(jax.random.PRNGKey(7))
+  st = jax.jit(trainer.init)(jax.random.PRNGKey(7), Hyper(high_reward_scale=scale))
   st = jax.jit(lambda s: trainer._segment(s, jax.random.PRNGKey(8), True)[0])(st)
   lo, hi = st.lo_buf.data, st.hi_buf.data
   n = 10 * 2
@@ -170,6 +178,8 @@ def test_collected_transitions_follow_hiro():
   np.testing.assert_allclose(states[:, 0], s[:2], atol=0)
   np.testing.assert_allclose(states[:, -1], s2[-2:], atol=0)
   np.testing.assert_allclose(np.asarray(hi["g"][:2]), g[:2], atol=0)
+  task_r = -np.linalg.norm(states[:, 1:, :2] - np.asarray(hi["tg"][:2])[:, None], axis=-1)
+  np.testing.assert_allclose(np.asarray(hi["r"][:2]), scale * task_r.sum(1), rtol=1e-5)
   assert (np.asarray(hi["r"][:2]) < 0).all()
   assert int(st.hi_buf.size) == 2 and int(st.lo_buf.size) == n
 

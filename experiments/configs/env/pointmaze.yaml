@@ -16,5 +16,6 @@ train:
   # HiRL phases at this budget (docs/hirl-defaults.md)
   t_init: 12000
   t_student: 8000
+  recent_window: 800  # hirl_norelabel: one phase of high transitions (t_student / c), as at the ant's 10,000
 hyper:
   lo: {explore_noise: 0.2}
