@@ -22,29 +22,54 @@ def reference_model(env: MazeEnv) -> mujoco.MjModel:
 def random_inputs(env: MazeEnv, key: jax.Array, n: int, steps: int):
   """`n` start states drawn by `env.reset` and uniform random action sequences."""
   k_reset, k_act = jax.random.split(key)
-  states = jax.vmap(env.reset)(jax.random.split(k_reset, n))
+  states = jax.jit(jax.vmap(env.reset))(jax.random.split(k_reset, n))  # eager: minutes
   actions = jax.random.uniform(k_act, (n, steps, env.action_size),
                                minval=env.action_low, maxval=env.action_high)
   return states, actions
 
 
+_ROLLOUTS: dict[int, tuple[MazeEnv, object]] = {}  # id(env) -> (env, its jitted rollout)
+
+
 def rollout_mjx(env: MazeEnv, states, actions) -> np.ndarray:
-  """Robot x, y, z after every control step: (n, steps, 3)."""
-  def one(state, acts):
-    def body(s, a):
-      s = env.step(s, a)
-      return s, env.position(s)
-    return jax.lax.scan(body, state, acts)[1]
-  return np.asarray(jax.jit(jax.vmap(one))(states, actions))
+  """Robot x, y, z after every control step: (n, steps, 3). One compiled rollout per env."""
+  if id(env) not in _ROLLOUTS:
+    def one(state, acts):
+      def body(s, a):
+        s = env.step(s, a)
+        return s, env.position(s)
+      return jax.lax.scan(body, state, acts)[1]
+    _ROLLOUTS[id(env)] = (env, jax.jit(jax.vmap(one)))
+  return np.asarray(_ROLLOUTS[id(env)][1](states, actions))
+
+
+def place(states, xy, vxy=None):
+  """`states` with rollout i's robot moved by xy[i % len(xy)] (its reset noise kept) and, with
+  `vxy`, given the extra horizontal velocity vxy[i % len(xy)]."""
+  n = states.data.qpos.shape[0]
+  pick = np.arange(n) % len(xy)
+  shift = np.zeros(states.data.qpos.shape, np.float32)
+  shift[:, :2] = np.asarray(xy, np.float32)[pick]
+  push = np.zeros(states.data.qvel.shape, np.float32)
+  if vxy is not None:
+    push[:, :2] = np.asarray(vxy, np.float32)[pick]
+  return states.replace(data=states.data.replace(qpos=states.data.qpos + shift,
+                                                 qvel=states.data.qvel + push))
 
 
 def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, actions: np.ndarray,
-              frame_skip: int = 5) -> np.ndarray:
-  """The same as `rollout_mjx`, in MuJoCo C; qpos/qvel rows are copied into the leading state."""
+              frame_skip: int = 5, touching: tuple[str, ...] = ()):
+  """The same as `rollout_mjx`, in MuJoCo C; qpos/qvel rows are copied into the leading state.
+  With `touching` (geom name prefixes), also the number of control steps in each rollout after
+  which the robot was in contact with one of those geoms: returns (positions, counts)."""
   n, steps, _ = actions.shape
   data = mujoco.MjData(model)
   out = np.zeros((n, steps, 3))
+  counts = np.zeros(n, int)
   torso = model.body("torso").id
+  robot = {g for g in range(model.ngeom) if model.geom_bodyid[g] != 0
+           and model.body(model.geom_bodyid[g]).name != "block"}
+  target = {g for g in range(model.ngeom) if model.geom(g).name.startswith(touching)} if touching else set()
   for i in range(n):
     mujoco.mj_resetData(model, data)
     data.qpos[: qpos.shape[1]] = qpos[i]
@@ -54,7 +79,11 @@ def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, actions
       data.ctrl[:] = actions[i, t]
       mujoco.mj_step(model, data, nstep=frame_skip)
       out[i, t] = data.xpos[torso]
-  return out
+      if target:
+        pairs = {(int(c.geom1), int(c.geom2)) for c in data.contact[: data.ncon]}
+        counts[i] += any((a in robot and b in target) or (b in robot and a in target)
+                         for a, b in pairs)
+  return (out, counts) if touching else out
 
 
 def compare(name: str, key: jax.Array, n: int = 64, steps: int = 100, **overrides):

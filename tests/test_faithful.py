@@ -19,20 +19,28 @@ distributions:
   height by only 0.006.
 """
 
+import functools
+
 import jax
 import numpy as np
 import pytest
+from scipy import stats
 
 import envs
-from envs.reference import (disagreements, random_inputs, reference_model, rollout_c,
-                            rollout_mjx, summary_stats)
+from envs.reference import (ALPHA, disagreements, place, random_inputs, reference_model,
+                            rollout_c, rollout_mjx, summary_stats)
 
 N, STEPS = 64, 100
 
 
+@functools.lru_cache(maxsize=None)
+def _env(name):  # one env object per task, so both fixtures share its compiled rollout
+  return envs.make(name)
+
+
 @pytest.fixture(scope="module", params=["antmaze", "antpush", "antfall"])
 def rollouts(request):
-  env = envs.make(request.param)
+  env = _env(request.param)
   states, actions = random_inputs(env, jax.random.PRNGKey(1), N, STEPS)
   qpos, qvel = np.asarray(states.data.qpos), np.asarray(states.data.qvel)
   actions = np.asarray(actions, dtype=np.float64)
@@ -59,7 +67,7 @@ def test_ant_moved_and_stayed_up(rollouts):
 def test_check_rejects_wrong_physics(rollouts, bug):
   """Negative controls: the reference itself, built wrong, must fail the same check."""
   qpos, qvel, actions, skip = rollouts["inputs"]
-  model = reference_model(envs.make(rollouts["name"]))
+  model = reference_model(_env(rollouts["name"]))
   if bug == "half-strength motors":
     model.actuator_gear[:, 0] *= 0.5
   else:
@@ -85,3 +93,75 @@ def test_standing_ant_does_not_jump(rollouts):
   mjx_rise, ref_rise = (float((pos[:, :, 2].max(axis=1) - qpos[:, 2]).max())
                         for pos in (mjx_pos, ref_pos))
   assert mjx_rise < ref_rise + RISE_TOL, (rollouts["name"], mjx_rise, ref_rise)
+
+
+# Starts next to what the simplified contacts replace (docs/deviations.md: planes for the outer
+# walls, merged inner wall cells, only torso and ankles colliding, closed-form boxes), each
+# with a 4 m/s push towards it, so that every reference ant hits it within its first steps:
+# (torso xy, push direction), 16 rollouts each. The start cell is centred at (0, 0) and cells
+# are 8 wide, so faces lie at +-4 around a cell centre; 3.0 leaves the feet (0.8 out) 0.2 away.
+WALL_STARTS = {
+    "antmaze": [((-3.0, 0.0), (-1, 0)),  # outer wall x = -4 (a plane in MJX)
+                ((-3.0, -3.0), (-1, -1)),  # the outer corner (-4, -4): two planes
+                ((0.0, 3.0), (0, 1)),  # the inner wall's face y = 4 (merged cells)
+                ((13.0, 3.0), (-1, 1))],  # the inner wall's convex corner (12, 4)
+    "antpush": [((0.0, 3.0), (0, 1)),  # the block's face y = 4
+                ((-3.0, 3.0), (1, 1)),  # the block's corner (-4, 4)
+                ((3.0, 0.0), (1, 0)),  # the inner wall's face x = 4
+                ((3.0, -3.0), (1, -1))],  # inner wall and outer wall: the corner (4, -4)
+    "antfall": [((8.0, 3.0), (0, 1)),  # the block's face y = 4, on the platform
+                ((3.0, 8.0), (1, 0)),  # the block's face x = 4
+                ((11.0, 0.0), (1, 0)),  # outer wall x = 12
+                ((-3.0, -3.0), (-1, -1))],  # the outer corner (-4, -4)
+}
+PUSH_SPEED = 4.0
+
+
+@pytest.fixture(scope="module", params=["antmaze", "antpush", "antfall"])
+def wall_rollouts(request):
+  env = _env(request.param)
+  starts = WALL_STARTS[request.param]
+  dirs = np.array([np.array(d, float) / np.linalg.norm(d) for _, d in starts])
+  states, actions = random_inputs(env, jax.random.PRNGKey(2), N, STEPS)
+  states = place(states, [xy for xy, _ in starts], PUSH_SPEED * dirs)
+  qpos, qvel = np.asarray(states.data.qpos), np.asarray(states.data.qvel)
+  acts = np.asarray(actions, dtype=np.float64)
+  ref = reference_model(env)
+  skip = round(env.dt / ref.opt.timestep)
+  c_pos, touched = rollout_c(ref, qpos, qvel, acts, skip, touching=("wall_", "block"))
+  return {"name": request.param, "mjx": rollout_mjx(env, states, actions), "ref": c_pos,
+          "touched": touched, "inputs": (qpos, qvel, acts, skip),
+          "dirs": dirs[np.arange(N) % len(starts)]}
+
+
+def _push_in_depth(pos, qpos, dirs):
+  """How far each torso got along its push direction: max over steps of its displacement."""
+  return ((pos[:, :, :2] - qpos[:, None, :2]) * dirs[:, None]).sum(-1).max(1)
+
+
+def _wall_disagreements(pos, ref, r):
+  out = disagreements(pos, ref)
+  qpos = r["inputs"][0]
+  p = stats.ks_2samp(_push_in_depth(pos, qpos, r["dirs"]),
+                     _push_in_depth(ref, qpos, r["dirs"])).pvalue
+  return out + ([f"push-in depth: KS p={p:.4f}"] if p < ALPHA else [])
+
+
+def test_mjx_matches_reference_against_walls_and_block(wall_rollouts):
+  """The distribution checks above, plus the push-in depth, on rollouts that start against
+  walls, corners and the block. Measured: p >= 0.3 on every statistic on all three tasks."""
+  r = wall_rollouts
+  assert (r["touched"] > 0).mean() >= 0.9, r["touched"]  # the reference ants did hit them
+  assert _wall_disagreements(r["mjx"], r["ref"], r) == [], r["name"]
+
+
+def test_wall_check_rejects_missing_walls(wall_rollouts):
+  """Negative control: the reference with its walls and block not colliding fails the same
+  check (measured: path length p < 1e-4, push-in depth p < 1e-19)."""
+  r = wall_rollouts
+  qpos, qvel, acts, skip = r["inputs"]
+  model = reference_model(_env(r["name"]))
+  ids = [g for g in range(model.ngeom) if model.geom(g).name.startswith(("wall_", "block"))]
+  model.geom_contype[ids] = 0
+  model.geom_conaffinity[ids] = 0
+  assert _wall_disagreements(rollout_c(model, qpos, qvel, acts, skip), r["ref"], r) != []

@@ -225,3 +225,25 @@ def test_variants_train_with_finite_losses(algo):
   if algo == "hirl_noex":
     assert float(np.asarray(m["student_subgoals"]).max()) == 0.0
     assert float(np.asarray(m["student_critic"])[-1]) != 0.0  # the student still trains
+
+
+def test_hirl_norelabel_student_samples_only_the_newest_window():
+  """Inside the loop: the buffer's rows older than the newest recent_window (50) get a reward
+  of 1e6. With frozen learners (learning rates 0, so nothing diverges) the high level, which
+  samples the whole buffer, logs a huge TD loss; the student's stays at the normal scale."""
+  trainer = tiny("hirl_norelabel")
+  assert trainer.cfg.recent_window == 50 and not trainer.cfg.relabel
+  st = jax.jit(trainer.init)(jax.random.PRNGKey(4),
+                             Hyper(hi=TD3Hyper(actor_lr=0.0, critic_lr=0.0)))
+  it = jax.jit(trainer.iteration)
+  last = trainer.cfg.total_steps // S - 1  # inside the second phase
+  for i in range(last):
+    st, _ = it(st, jnp.int32(i))
+  rows_per_iter = trainer.cfg.segments_per_iter * trainer.cfg.num_envs
+  old = int(st.hi_buf.size) + rows_per_iter - 50  # rows outside the window at update time
+  assert old >= 20 and int(st.hi_buf.size) + rows_per_iter <= st.hi_buf.capacity
+  data = dict(st.hi_buf.data)
+  data["r"] = data["r"].at[:old].set(1e6)
+  _, log = it(st.replace(hi_buf=st.hi_buf.replace(data=data)), jnp.int32(last))
+  assert float(log["hi_critic"]) > 1e4, float(log["hi_critic"])
+  assert float(log["student_critic"]) < 1e3, float(log["student_critic"])
