@@ -1,12 +1,14 @@
 """Overlays runs (e.g. hirl vs hiro vs hac vs td3) on one figure and prints one table.
 
-    python experiments/compare.py OUT1 OUT2 ... [--out compare]
+    python experiments/compare.py OUT1 OUT2 ... [--out compare] [--at-step N]
 
 Each OUT is a folder run.py wrote. Writes <out>/learning_curves.png and <out>/best_final.png
 and prints final and best success (mean, IQM, 95 % CI across seeds) per run and eval goal, and
 the time to success: how many seeds reached success >= 0.8 at some evaluation, and the median
 env steps and wall-clock minutes (the run's `seconds` column, compile included) of their first
-such evaluation.
+such evaluation. With two or more runs it then prints, per eval goal, each other run against the
+first: the difference in IQM final and best success (first minus other) with a bootstrap 95 %
+CI and the Mann-Whitney U test's p-value across seeds.
 """
 
 import argparse
@@ -43,6 +45,9 @@ def main(argv):
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("runs", nargs="+")
   p.add_argument("--out", default="compare")
+  p.add_argument("--at-step", type=int, default=None,
+                 help="compare every run at this env step (its rows up to it), e.g. a common "
+                      "budget of runs that went on for different lengths")
   a = p.parse_args(argv)
   for r in a.runs:
     for f in ("config.yaml", "metrics.csv", "summary.json"):
@@ -55,6 +60,15 @@ def main(argv):
   for r in a.runs:
     with open(os.path.join(r, "summary.json")) as f:
       summaries.append(json.load(f))
+  if a.at_step is not None:
+    for i, (r, rs) in enumerate(zip(a.runs, rows)):
+      if a.at_step not in {x["step"] for x in rs}:
+        print(f"compare.py: --at-step {a.at_step}: {r} has no evaluation at that step "
+              f"(its last is {max(x['step'] for x in rs)})", file=sys.stderr)
+        return 2
+      rows[i] = [x for x in rs if x["step"] <= a.at_step]
+      goals = list(summaries[i]["final_success"])
+      summaries[i] = results.summarize(rows[i], goals, summaries[i]["seeds"])
   os.makedirs(a.out, exist_ok=True)
   results.plot_learning_curves(list(zip(labels, rows)), os.path.join(a.out, "learning_curves.png"))
   results.plot_best_final(list(zip(labels, summaries)), os.path.join(a.out, "best_final.png"))
@@ -69,6 +83,23 @@ def main(argv):
             f"{str(n) + '/' + str(s['seeds']):>7s} {steps:>9s} {minutes:>7s}")
   print("reached: seeds with success >= 0.8 at some evaluation; steps to, min to: the median "
         "over those seeds of the first such evaluation's env steps and wall-clock minutes")
+  if len(a.runs) > 1:
+    print(f"\nagainst {labels[0]} (its IQM minus the other's; bootstrap 95 % CI; "
+          "Mann-Whitney U p across seeds):")
+    if min(s["seeds"] for s in summaries) < 5:
+      print("(fewer than 5 seeds in a run: its bootstrap CI understates the uncertainty; "
+            "the rank test's p is the figure to read, and with 2 seeds against 2 it is never small)")
+    print(f"{'run':34s} {'goal':8s} {'final diff':>10s} {'95% CI':>13s} {'p':>6s} "
+          f"{'best diff':>9s} {'95% CI':>13s} {'p':>6s}")
+    for label, s in zip(labels[1:], summaries[1:]):
+      for g in s["final_success"]:
+        if g not in summaries[0]["final_success"]:
+          continue
+        cells = []
+        for key in ("final_success", "best_success"):
+          d = results.iqm_difference(summaries[0][key][g], s[key][g])
+          cells.append(f"{d['diff']:+.2f} {d['ci95'][0]:+6.2f}/{d['ci95'][1]:+5.2f} {d['p']:6.3f}")
+        print(f"{label:34s} {g:8s} {cells[0]:>31s} {cells[1]:>30s}")
   print(f"figures in {os.path.abspath(a.out)}/")
   return 0
 

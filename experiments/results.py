@@ -34,6 +34,20 @@ def seed_stats(values, n_boot: int = 2000, seed: int = 0) -> dict:
           "ci95": [float(lo), float(hi)]}
 
 
+def iqm_difference(a, b, n_boot: int = 10000, seed: int = 0) -> dict:
+  """IQM(a) - IQM(b) across seeds (e.g. final success of HiRL and of HIRO), a bootstrap 95 % CI
+  of it (each run's seeds resampled on their own), and the two-sided Mann-Whitney U test's
+  p-value (1.0 when every value is the same)."""
+  a, b = np.asarray(a, float), np.asarray(b, float)
+  rng = np.random.default_rng(seed)
+  iqm = lambda x: stats.trim_mean(x, 0.25, axis=-1)
+  boots = iqm(rng.choice(a, (n_boot, len(a)))) - iqm(rng.choice(b, (n_boot, len(b))))
+  lo, hi = np.percentile(boots, [2.5, 97.5])
+  same = np.ptp(np.concatenate([a, b])) == 0
+  p = 1.0 if same else float(stats.mannwhitneyu(a, b, alternative="two-sided").pvalue)
+  return {"diff": float(iqm(a) - iqm(b)), "ci95": [float(lo), float(hi)], "p": p}
+
+
 FIRST_SUCCESS_THRESHOLD = 0.8  # issue 13: "time to success" is the first evaluation at >= 0.8
 
 

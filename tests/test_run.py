@@ -6,6 +6,7 @@ import os
 import shutil
 import sys
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
@@ -90,6 +91,24 @@ def test_first_success_on_known_rows():
   assert (n, steps, minutes) == (2, "2", "0.2")  # median of 1, 2 steps; of 10, 20 s = 0.25 min
 
 
+def test_iqm_difference_on_synthetic_seeds():
+  """Known answers: the same seeds twice give 0 with a CI around it and p = 1; draws from one
+  distribution give a CI that covers 0; well-separated ones a CI that excludes it, p < 0.001."""
+  rng = np.random.default_rng(0)
+  x = rng.uniform(0, 1, 8)
+  same = results.iqm_difference(x, x)
+  assert same["diff"] == 0.0 and same["ci95"][0] < 0 < same["ci95"][1] and same["p"] == 1.0
+  alike = results.iqm_difference(rng.uniform(0, 1, 10), rng.uniform(0, 1, 10))
+  assert alike["ci95"][0] < 0 < alike["ci95"][1] and alike["p"] > 0.05
+  apart = results.iqm_difference(rng.uniform(0.7, 1.0, 8), rng.uniform(0.0, 0.3, 8))
+  assert 0.4 < apart["ci95"][0] <= apart["diff"] <= apart["ci95"][1] < 1.0
+  assert apart["p"] < 1e-3
+  assert results.iqm_difference([0.0] * 4, [0.0] * 4)["p"] == 1.0  # all equal: no test to run
+  # IQM, not the mean: one outlier seed of eight moves the mean, not the IQM
+  a, b = [0.5] * 7 + [1.0], [0.5] * 8
+  assert results.iqm_difference(a, b)["diff"] == 0.0
+
+
 def test_resume_continues_from_the_checkpoint(tiny_run, tmp_path, capsys):
   """Replace the last checkpoint by one cut short and mark the first evaluation's rows:
   resuming must use checkpoint 1, keep those rows (not restart from scratch) and recompute the
@@ -132,6 +151,13 @@ def test_compare_and_render_on_the_tiny_run(tiny_run, tmp_path, capsys):
   assert compare.main([str(tiny_run), str(tiny_run), "--out", str(tmp_path / "cmp")]) == 0
   table = capsys.readouterr().out
   assert "hiro" in table and "16,16" in table
+  assert "against hiro" in table and "+0.00" in table  # a run against itself: no difference
+  first = min(r["step"] for r in results.read_rows(str(tiny_run / "metrics.csv")))
+  assert compare.main([str(tiny_run), "--out", str(tmp_path / "cmp1"), "--at-step",
+                       str(first)]) == 0
+  line = [l for l in capsys.readouterr().out.splitlines() if "16,16" in l][0]
+  assert f" {first} " in line
+  assert compare.main([str(tiny_run), "--at-step", "7"]) == 2
   assert (tmp_path / "cmp" / "learning_curves.png").exists()
   assert (tmp_path / "cmp" / "best_final.png").exists()
   assert render.main([str(tiny_run), "--every", "10", "--size", "64"]) == 0
