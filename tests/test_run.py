@@ -206,6 +206,16 @@ def test_schedules_compose_and_build_without_compiling():
     assert trainer.n_hi_updates == cfg.steps_per_iter / cfg.c
 
 
+@pytest.mark.parametrize("env", ["antmaze", "pointmaze"])
+def test_hirl_phases_scale_with_the_budget(env):
+  """hirl_norelabel's window holds one phase of high transitions (t_student / c) at each env's
+  budget, and several whole phases fit the env's default budget."""
+  _, trainer, _, _ = run.build(run.compose([f"env={env}", "algo=hirl_norelabel"]))
+  cfg = trainer.cfg
+  assert cfg.recent_window == cfg.t_student // cfg.c
+  assert trainer.n_phases >= 4
+
+
 def test_unwritable_out_is_refused(tmp_path, capsys):
   locked = tmp_path / "locked"
   locked.mkdir()
