@@ -17,7 +17,8 @@ from envs.tasks import TASKS, Task  # noqa: E402
 
 
 def make(name: str, **overrides) -> MazeEnv:
-  """The task `name` ("antmaze", "antpush", "antfall", "pointmaze") with config overrides."""
+  """The task `name` ("antmaze", "antpush", "antfall", "pointmaze", "pointswitchback",
+  "pointzigzag") with config overrides."""
   if name not in TASKS:
     raise ValueError(f"unknown env {name!r}; allowed: {sorted(TASKS)}")
   return MazeEnv(TASKS[name], make_config(TASKS[name], **overrides))

@@ -63,6 +63,14 @@ U_MAZE = _grid("1 1 1 1 1 / 1 r 0 0 1 / 1 1 1 0 1 / 1 0 0 0 1 / 1 1 1 1 1")
 PUSH = _grid("1 1 1 1 1 / 1 0 r 1 1 / 1 0 B 0 1 / 1 1 0 1 1 / 1 1 1 1 1")
 FALL = _grid("1 1 1 1 / 1 r 0 1 / 1 0 B 1 / 1 -1 -1 1 / 1 0 0 1 / 1 1 1 1")
 
+# Point-mass layouts that need a hierarchy (issue 15), with the ant's cells of 8. In both, the
+# dense reward -||xy - goal|| leads the point into a wall for the last goal: SWITCHBACK's
+# (0, -16) lies 16 behind the start's wall, 80 along the corridor; ZIGZAG's (24, 32) takes four
+# turns, and its (0, 16) lies behind the wall below the start.
+SWITCHBACK = _grid("1 1 1 1 1 1 1 / 1 0 0 0 0 0 1 / 1 1 1 1 1 0 1 / 1 r 0 0 0 0 1 / 1 1 1 1 1 1 1")
+ZIGZAG = _grid("1 1 1 1 1 1 / 1 r 0 0 0 1 / 1 1 1 1 0 1 / 1 0 0 0 0 1 / 1 0 1 1 1 1 / "
+               "1 0 0 0 0 1 / 1 1 1 1 1 1")
+
 _MAZE_EVAL = (("16,0", (16.0, 0.0)), ("16,16", (16.0, 16.0)), ("0,16", (0.0, 16.0)))
 
 TASKS: dict[str, Task] = {
@@ -78,6 +86,14 @@ TASKS: dict[str, Task] = {
     "pointmaze": Task(
         "pointmaze", "point", U_MAZE,
         train_goal_low=(-4.0, -4.0), train_goal_high=(20.0, 20.0), eval_goals=_MAZE_EVAL),
+    "pointswitchback": Task(
+        "pointswitchback", "point", SWITCHBACK,
+        train_goal_low=(-4.0, -20.0), train_goal_high=(36.0, 4.0),
+        eval_goals=(("32,0", (32.0, 0.0)), ("32,-16", (32.0, -16.0)), ("0,-16", (0.0, -16.0)))),
+    "pointzigzag": Task(
+        "pointzigzag", "point", ZIGZAG,
+        train_goal_low=(-4.0, -4.0), train_goal_high=(28.0, 36.0),
+        eval_goals=(("24,0", (24.0, 0.0)), ("0,16", (0.0, 16.0)), ("24,32", (24.0, 32.0)))),
 }
 
 # SPEC §1.4 "multi" goal variants (config `multi_goal=true`).

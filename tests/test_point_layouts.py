@@ -1,0 +1,83 @@
+"""The point-mass layouts that need a hierarchy (issue 15): each builds, resets inside its start
+cell, and a scripted point following the corridor's cell centres reaches every eval goal within
+an episode, while heading straight for the last goal ends against a wall."""
+
+import collections
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import envs
+from envs.tasks import CELL, WALL
+
+LAYOUTS = ["pointswitchback", "pointzigzag"]
+EPISODE = 200
+
+
+def _cell_of(task, xy):
+  ri, rj = task.start_cell
+  return int(round(xy[1] / CELL)) + ri, int(round(xy[0] / CELL)) + rj
+
+
+def _corridor(task, goal):
+  """Cell centres from the start cell to the goal's cell through free cells (breadth-first)."""
+  start, end = task.start_cell, _cell_of(task, goal)
+  prev, todo = {start: None}, collections.deque([start])
+  while todo:
+    c = todo.popleft()
+    for d in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+      n = (c[0] + d[0], c[1] + d[1])
+      if n not in prev and task.grid[n[0]][n[1]] != WALL:
+        prev[n] = c
+        todo.append(n)
+  assert end in prev, f"{goal} cannot be reached"
+  path, c = [], end
+  while c is not None:
+    path.append(task.cell_center(*c))
+    c = prev[c]
+  return np.array(path[::-1][1:] + [tuple(goal)], np.float32)
+
+
+MAX_WAYPOINTS = 16
+
+
+def _driver(env):
+  """A jitted episode of a proportional controller to each waypoint in turn (the next one
+  once within 1.0), noise-free. Waypoints are padded with the last to MAX_WAYPOINTS."""
+  def drive(goal, wps):
+    def body(carry, _):
+      s, i = carry
+      xy = env.position(s)[:2]
+      i = jnp.where((jnp.linalg.norm(wps[i] - xy) < 1.0) & (i < MAX_WAYPOINTS - 1), i + 1, i)
+      s = env.step(s, jnp.clip(2.0 * (wps[i] - xy), -1.0, 1.0))
+      return (s, i), None
+    s0 = env.reset(jax.random.PRNGKey(0), goal)
+    return jax.lax.scan(body, (s0, 0), None, length=EPISODE)[0][0]
+  jitted = jax.jit(drive)
+
+  def run(goal, waypoints):
+    w = np.concatenate([waypoints, np.repeat(waypoints[-1:], MAX_WAYPOINTS - len(waypoints), 0)])
+    return jitted(jnp.asarray(goal, jnp.float32), jnp.asarray(w))
+  return run
+
+
+@pytest.mark.parametrize("name", LAYOUTS)
+def test_layout_builds_resets_in_its_start_cell_and_every_goal_is_reachable(name):
+  env = envs.make(name, episode_length=EPISODE)
+  task = env.task
+  assert task.robot == "point" and len(task.eval_goals) == 3
+  states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(1), 64))
+  xy = np.asarray(jax.vmap(env.position)(states))[:, :2]
+  assert (np.abs(xy) < CELL / 2 - 1).all()  # inside the start cell, centred at (0, 0)
+  goals = np.asarray(states.info["goal"])
+  assert (goals >= np.array(task.train_goal_low)).all() and (goals <= task.train_goal_high).all()
+  drive = _driver(env)
+  for gname, goal in task.eval_goals:
+    end = drive(goal, _corridor(task, goal))
+    assert bool(end.info["success"]), (name, gname, float(end.info["distance"]))
+  # the dense reward's straight line to the last goal runs into a wall and stays short of it
+  last = task.eval_goals[-1][1]
+  end = drive(last, np.array([last], np.float32))
+  assert not bool(end.info["success"]) and float(end.info["distance"]) > 10.0
