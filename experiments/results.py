@@ -91,12 +91,18 @@ def curves(rows, goal):
   return np.array(steps), np.array([[table[s, k] for k in seeds] for s in steps])
 
 
+def _steps_label(x, _pos=None) -> str:
+  """Tick labels for env steps: 48k, 1.5M."""
+  return f"{x / 1e6:g}M" if abs(x) >= 1e6 else f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}"
+
+
 def plot_learning_curves(runs, path):
   """runs: [(label, rows)]. Success vs env steps, mean and bootstrap 95 % CI across seeds, one
   panel per eval goal (the paper's Figure 5 layout)."""
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
+  import matplotlib.ticker  # noqa: F401  (matplotlib.ticker.FuncFormatter below)
 
   goals = list(dict.fromkeys(r["goal"] for r in runs[0][1]))
   fig, axes = plt.subplots(1, len(goals), figsize=(4.2 * len(goals), 3.4), squeeze=False)
@@ -108,6 +114,7 @@ def plot_learning_curves(runs, path):
       ax.fill_between(steps, ci[:, 0], ci[:, 1], alpha=0.25)
     ax.set(title=f"eval goal ({g})", xlabel="env steps per seed", ylabel="success rate",
            ylim=(-0.03, 1.03))
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(_steps_label))
     ax.grid(alpha=0.3)
   axes[0][0].legend(fontsize=8)
   fig.tight_layout()
