@@ -69,7 +69,8 @@ def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, actions
   torso = model.body("torso").id
   robot = {g for g in range(model.ngeom) if model.geom_bodyid[g] != 0
            and model.body(model.geom_bodyid[g]).name != "block"}
-  target = {g for g in range(model.ngeom) if model.geom(g).name.startswith(touching)} if touching else set()
+  target = ({g for g in range(model.ngeom) if model.geom(g).name.startswith(touching)}
+            if touching else set())
   for i in range(n):
     mujoco.mj_resetData(model, data)
     data.qpos[: qpos.shape[1]] = qpos[i]
