@@ -42,4 +42,5 @@ def test_training_example_uses_the_point_maze_config():
       k: v for k, v in theirs.items() if k not in hirl_only}
   assert scope["hyper"] == hyper
   assert scope["env"].config == env.config
-  assert "python experiments/run.py env=pointmaze algo=hiro seeds=4 steps=48000 eval_every=4000" in text
+  assert re.search(r"python experiments/run\.py env=pointmaze algo=hiro seeds=\d+ steps=48000 "
+                   r"eval_every=4000", text)

@@ -161,14 +161,19 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
                                 np.asarray(rows["states"][:, -1]))
 
 
-@pytest.mark.parametrize("scale", [0.1, 0.37])
-def test_collected_transitions_follow_hiro(scale):
+def test_collected_transitions_follow_hiro():
   """Low rows carry the intrinsic reward and the goal transition; high rows hold c + 1 states
   whose ends are the low rows' s and s', and high_reward_scale x the sum of the c task rewards
-  (-||xy - goal|| after each step)."""
+  (-||xy - goal|| after each step), at the default scale and another."""
   trainer = _tiny()
-  st = jax.jit(trainer.init)(jax.random.PRNGKey(7), Hyper(high_reward_scale=scale))
-  st = jax.jit(lambda s: trainer._segment(s, jax.random.PRNGKey(8), True)[0])(st)
+  init = jax.jit(trainer.init)
+  segment = jax.jit(lambda s: trainer._segment(s, jax.random.PRNGKey(8), True)[0])
+  for scale in (0.1, 0.37):
+    _check_collected(trainer, segment(init(jax.random.PRNGKey(7), Hyper(high_reward_scale=scale))),
+                     scale)
+
+
+def _check_collected(trainer, st, scale):
   lo, hi = st.lo_buf.data, st.hi_buf.data
   n = 10 * 2
   s, g, s2, g2 = (np.asarray(lo[k][:n]) for k in ("s", "g", "s2", "g2"))

@@ -1,12 +1,11 @@
 """What one training iteration runs, counted where it runs: each level's critic and actor steps
-(their Adam step counters) against the paper's schedule, at update_ratio 1.0 and 0.5; and the
-default ant configuration (15-D goals, update_ratio 1.0, 300-300 networks, batch 100), run for a
+(their Adam step counters) against the paper's schedule, at update_ratio 0.5 on the point maze
+and 1.0 in the default ant configuration (15-D goals, update_ratio 1.0, 300-300 networks, batch 100), run for a
 few iterations past the warm-up."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 import envs
 from hirl_jax.buffer import buffer_sample
@@ -41,8 +40,9 @@ def _expected(cfg, ratio):
           "hi_critic": hi, "hi_actor": hi / cfg.policy_delay}
 
 
-@pytest.mark.parametrize("ratio", [1.0, 0.5])
-def test_update_counts_per_iteration_point_maze(ratio):
+def test_update_counts_per_iteration_point_maze():
+  """update_ratio 0.5 here; the ant test below runs 1.0."""
+  ratio = 0.5
   env = envs.make("pointmaze", episode_length=100)
   cfg = config_for_algo("hiro", total_steps=800, eval_every=800, warmup_steps=80,
                         eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
@@ -55,9 +55,8 @@ def test_update_counts_per_iteration_point_maze(ratio):
   for steps, log in runs[2:]:
     assert steps == _expected(cfg, ratio)
     assert bool(log["updated"])
-  # at ratio 1: 40 low critic steps for 40 env steps, 4 high ones for 4 high transitions
-  if ratio == 1.0:
-    assert runs[2][0]["lo_critic"] == 40 and runs[2][0]["hi_critic"] == 4
+  # half the paper's: 20 low critic steps for 40 env steps, 2 high ones for 4 high transitions
+  assert runs[2][0]["lo_critic"] == 20 and runs[2][0]["hi_critic"] == 2
 
 
 def test_default_ant_configuration_runs():
