@@ -4,6 +4,9 @@
 
 One env step is one control step (`frame_skip` physics steps). MuJoCo C runs the identical model
 (same XML, same integrator and solver settings) on one core, then one process per core.
+"brax" steps the same env through `envs.brax_wrap(envs.to_brax(env))`, what brax's trainers
+step (the adapter, brax's EpisodeWrapper and the fresh auto-reset); brax/mjx is its ratio to
+stepping the env directly (issue 16's target: >= 0.95).
 """
 
 from __future__ import annotations
@@ -52,6 +55,23 @@ def mjx_rate(env, batch: int, steps: int) -> tuple[float, float]:
   return timed_rate(fn, batch, steps, jax.random.PRNGKey(2)), compile_s
 
 
+def brax_rate(env, batch: int, steps: int) -> float:
+  """Env steps/s through brax's interface (see the module docstring), timed like mjx_rate."""
+  wrapped = envs.brax_wrap(envs.to_brax(env), episode_length=env.config.episode_length)
+
+  def rollout(key):
+    k_reset, k_act = jax.random.split(key)
+    state = wrapped.reset(jax.random.split(k_reset, batch))
+    def body(s, k):
+      return wrapped.step(s, jax.random.uniform(k, (batch, env.action_size), minval=-1.0,
+                                                maxval=1.0)), None
+    state, _ = jax.lax.scan(body, state, jax.random.split(k_act, steps))
+    return state.obs
+  fn = jax.jit(rollout).lower(jax.random.PRNGKey(0)).compile()
+  jax.block_until_ready(fn(jax.random.PRNGKey(1)))  # warm
+  return timed_rate(fn, batch, steps, jax.random.PRNGKey(2))
+
+
 def _c_worker(args) -> int:
   xml, steps, frame_skip, seed = args
   model = mujoco.MjModel.from_xml_string(xml)
@@ -90,7 +110,8 @@ def main() -> None:
   print(f"jax {jax.__version__} on {jax.devices()[0].platform}, mujoco {mujoco.__version__}, "
         f"{cores} cores")
   hdr = (f"{'task':<10} {'batch':>5} {'mjx steps/s':>12} {'compile s':>9} {'C 1 core':>9} "
-         f"{'C all cores':>11} {'mjx/C1':>7} {'mjx/Call':>8}")
+         f"{'C all cores':>11} {'mjx/C1':>7} {'mjx/Call':>8} {'brax steps/s':>12} "
+         f"{'brax/mjx':>8}")
   print(hdr)
   for name in args.tasks.split(","):
     env = envs.make(name)
@@ -99,8 +120,10 @@ def main() -> None:
     call = c_rate(xml, env.frame_skip, args.c_steps, cores)
     for b in [int(x) for x in args.batches.split(",")]:
       rate, comp = mjx_rate(env, b, args.steps)
+      brate = brax_rate(env, b, args.steps)
       print(f"{name:<10} {b:>5} {rate:>12.0f} {comp:>9.1f} {c1:>9.0f} {call:>11.0f} "
-            f"{rate / c1:>7.2f} {rate / call:>8.2f}", flush=True)
+            f"{rate / c1:>7.2f} {rate / call:>8.2f} {brate:>12.0f} {brate / rate:>8.2f}",
+            flush=True)
 
 
 if __name__ == "__main__":

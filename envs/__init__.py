@@ -16,6 +16,18 @@ from envs.maze import Physics, build_xml  # noqa: E402
 from envs.tasks import TASKS, Task  # noqa: E402
 
 
+def to_brax(env: MazeEnv):
+  """`env` as a `brax.envs.Env` (envs/brax_bridge.py); imports brax on first use."""
+  from envs import brax_bridge
+  return brax_bridge.to_brax(env)
+
+
+def brax_wrap(env, episode_length: int = 1000, action_repeat: int = 1, randomization_fn=None):
+  """The `wrap_env_fn` for brax's trainers on these tasks (envs/brax_bridge.py)."""
+  from envs import brax_bridge
+  return brax_bridge.brax_wrap(env, episode_length, action_repeat, randomization_fn)
+
+
 def make(name: str, **overrides) -> MazeEnv:
   """The task `name` ("antmaze", "antpush", "antfall", "pointmaze", "pointswitchback",
   "pointzigzag") with config overrides."""
@@ -25,4 +37,5 @@ def make(name: str, **overrides) -> MazeEnv:
 
 
 __all__ = ["make", "MazeEnv", "State", "EnvConfig", "Physics", "Task", "TASKS", "build_xml",
-           "make_config", "MJX_PHYSICS", "MJX_BLOCK_PHYSICS", "REFERENCE_PHYSICS", "default_physics"]
+           "make_config", "to_brax", "brax_wrap", "MJX_PHYSICS", "MJX_BLOCK_PHYSICS",
+           "REFERENCE_PHYSICS", "default_physics"]

@@ -22,60 +22,39 @@ def main(argv):
   p.add_argument("--every", type=int, default=2, help="render every n-th control step")
   p.add_argument("--size", type=int, default=320)
   a = p.parse_args(argv)
-  import run
-  ckpt = os.path.abspath(os.path.join(a.out, "checkpoints"))
-  step = run.latest_checkpoint(ckpt)
-  if step is None or not os.path.exists(os.path.join(a.out, "config.yaml")):
-    print(f"render.py: {a.out} holds no run with a checkpoint", file=sys.stderr)
-    return 2
-  from omegaconf import OmegaConf
-  cfg = OmegaConf.load(os.path.join(a.out, "config.yaml"))
-  cfg.resume = False
-  env, trainer, hyper, _ = run.build(cfg)
-
-  import imageio.v3 as iio
   import jax
-  import jax.numpy as jnp
+  import imageio.v3 as iio
   import numpy as np
-  import orbax.checkpoint as ocp
 
   from envs.render import top_view
-  from hirl_jax import hiro
+  from hirl_jax import load_policy
 
-  keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
-  abstract = jax.eval_shape(jax.vmap(trainer.init, in_axes=(0, None)), keys, hyper)
-  with ocp.CheckpointManager(ckpt) as m:
-    state = run.from_checkpoint(m, step, abstract)
-  st = jax.tree.map(lambda x: x[a.seed], state)
-  hier = trainer.cfg.hierarchical
-  c = trainer.cfg.c
+  try:
+    policy = load_policy(a.out, seed=a.seed)
+  except ValueError as e:
+    print(f"render.py: {e}", file=sys.stderr)
+    return 2
+  env = policy.env
+  hier = policy.trainer.cfg.hierarchical
 
   @jax.jit
-  def act(es, g, t):
-    if hier:
-      new = trainer._subgoal(st, jax.tree.map(lambda x: x[None], es), None, False, False)[0][0]
-      g = jnp.where(t % c == 0, new, g)
-      inp = es.obs
-    else:
-      inp = jnp.concatenate([es.obs, es.info["goal"]])
-    a_ = trainer._low_action(st, inp[None], g[None], None, False, False)[0]
-    es2 = env.step(es, a_)
-    g2 = hiro.goal_transition(es.obs, g, es2.obs, trainer.dims) if hier else g
-    return es2, g2
+  def step(es, carry):
+    action, carry = policy.act(carry, es.obs, es.info["goal"])
+    return env.step(es, action), carry
 
   es = jax.jit(env.reset)(jax.random.PRNGKey(a.seed), env.eval_goals[a.goal])
-  g = jnp.zeros(len(trainer.dims)) if hier else jnp.zeros(0)
+  carry = policy.init()
   frames = []
   z = env.task.floor_z + 0.5
   for t in range(env.config.episode_length):
-    es_next, g_next = act(es, g, jnp.int32(t))
+    es_next, carry = step(es, carry)
     if t % a.every == 0:
       marks = []
       if hier:  # the subgoal's absolute target: robot position + relative goal on x, y
-        xy = np.asarray(es_next.obs[:2]) + np.asarray(g_next[:2])
+        xy = np.asarray(es.obs[:2]) + np.asarray(carry.subgoal[:2])
         marks.append(((xy[0], xy[1], z), (1.0, 0.85, 0.1, 0.9)))
       frames.append(top_view(env, np.asarray(es_next.data.qpos), size=a.size, marks=marks))
-    es, g = es_next, g_next
+    es = es_next
   name = env.eval_goal_names[a.goal].replace(",", "_")
   path = os.path.join(a.out, f"policy_{name}.gif")
   iio.imwrite(path, np.stack(frames), duration=int(1000 * env.dt * a.every), loop=0)

@@ -156,7 +156,72 @@ def write_json(path, obj):
 def write_csv(path, rows):
   tmp = path + ".tmp"
   with open(tmp, "w", newline="") as f:
-    w = csv.DictWriter(f, fieldnames=list(rows[0]))
+    fields = list(dict.fromkeys(k for r in rows for k in r))  # every column, first-seen order
+    w = csv.DictWriter(f, fieldnames=fields, restval="")
     w.writeheader()
     w.writerows(rows)
   os.replace(tmp, path)
+
+
+LOGGERS = ("csv", "tensorboard")  # `logger=`: metrics.csv is always written; tensorboard adds
+# event files beside it
+
+
+def tag(goal: str) -> str:
+  """An eval goal's name as a TensorBoard tag part ("16,0" -> "16_0")."""
+  return goal.replace(",", "_")
+
+
+class TensorBoardLog:
+  """The rows of metrics.csv as TensorBoard scalars: one event folder per seed,
+  OUT/tensorboard/seed_<s>/, tags eval/<goal>/<column> for the per-goal columns (the goal's
+  "," as "_", which TensorBoard tags cannot hold: eval/16_0/success) and train/<column> for
+  the rest (losses, seconds; once per step), at x = env steps. tensorboardX's writer needs no
+  TensorFlow."""
+
+  GOAL_COLUMNS = ("success", "any_success", "return", "final_distance")
+
+  def __init__(self, out: str, seeds: int):
+    from tensorboardX import SummaryWriter
+    self.writers = [SummaryWriter(os.path.join(out, "tensorboard", f"seed_{s}"))
+                    for s in range(seeds)]
+
+  def write(self, rows) -> None:
+    seen = set()
+    for r in rows:
+      w = self.writers[r["seed"]]
+      for k in self.GOAL_COLUMNS:
+        if r.get(k) is not None:
+          w.add_scalar(f"eval/{tag(r['goal'])}/{k}", r[k], r["step"])
+      if (r["seed"], r["step"]) not in seen:
+        seen.add((r["seed"], r["step"]))
+        for k, v in r.items():
+          if k not in self.GOAL_COLUMNS and k not in ("step", "seed", "goal") and v is not None:
+            w.add_scalar(f"train/{k}", v, r["step"])
+    for w in self.writers:
+      w.flush()
+
+  def close(self) -> None:
+    for w in self.writers:
+      w.close()
+
+
+def read_tensorboard(folder: str) -> dict:
+  """{tag: [(step, value)]} from the event files in `folder` (TFRecord framing: length, its
+  CRC, the Event proto, its CRC), for checking what TensorBoardLog wrote."""
+  import struct
+  from tensorboardX.proto import event_pb2
+  out: dict = {}
+  for name in sorted(os.listdir(folder)):
+    if "tfevents" not in name:
+      continue
+    with open(os.path.join(folder, name), "rb") as f:
+      data = f.read()
+    i = 0
+    while i < len(data):
+      (n,) = struct.unpack("<Q", data[i:i + 8])
+      ev = event_pb2.Event.FromString(data[i + 12:i + 12 + n])
+      i += 12 + n + 4
+      for v in ev.summary.value:
+        out.setdefault(v.tag, []).append((int(ev.step), float(v.simple_value)))
+  return out

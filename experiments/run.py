@@ -25,13 +25,15 @@ fresh run refuses an `out` that already holds one, so nothing written is ever ov
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from hirl_jax.runs import (build_from_config, from_checkpoint, latest_checkpoint,  # noqa: E402
+                           to_checkpoint)
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
 GROUPS = ("env", "algo", "schedule")  # config groups: `key=name` picks configs/<key>/<name>.yaml
@@ -48,6 +50,8 @@ def compose(overrides: list[str]):
   from omegaconf import OmegaConf
   from omegaconf.errors import OmegaConfBaseException
 
+  overrides = [f"logger=[{o.split('=', 1)[1]}]" if o.startswith("logger=") and "," in o
+               and not o.startswith("logger=[") else o for o in overrides]  # logger=csv,tensorboard
   for o in overrides:
     if "=" not in o:
       raise UsageError(f"argument {o!r} is not key=value")
@@ -117,14 +121,21 @@ def estimate_memory(trainer, hyper, seeds) -> tuple[float, float]:
   return 1.5 * state + 0.5e9, float(avail)
 
 
-def build(cfg):
-  """(env, Trainer, Hyper, n_blocks) from a composed config; UsageError on bad values."""
-  from omegaconf import OmegaConf
+def loggers(cfg) -> tuple[str, ...]:
+  """`logger` as a tuple of names from results.LOGGERS (UsageError otherwise)."""
+  from omegaconf import ListConfig
 
-  import envs
-  from hirl_jax.agent import TD3Hyper
-  from hirl_jax.train import Hyper, TrainConfig, make_train
+  import results
+  value = list(cfg.logger) if isinstance(cfg.logger, ListConfig) else [cfg.logger]
+  for v in value:
+    if v not in results.LOGGERS:
+      raise UsageError(f"logger={v!r}: allowed: {', '.join(results.LOGGERS)} "
+                       f"(or both: logger=csv,tensorboard)")
+  return tuple(value)
 
+
+def _check_common(cfg) -> int:
+  """Checks the keys every algorithm uses; returns the number of eval blocks."""
   def positive_int(key):
     v = cfg[key]
     if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
@@ -136,6 +147,36 @@ def build(cfg):
     positive_int(key)
   if not isinstance(cfg.resume, bool):
     raise UsageError(f"resume={cfg.resume!r}: must be true or false")
+  loggers(cfg)
+  return -(-cfg.steps // cfg.eval_every)  # the budget rounded up to whole evaluation blocks
+
+
+def build_brax(cfg, argv: list[str]) -> int:
+  """The number of eval blocks for algo=brax_sac / brax_ppo; UsageError on bad values."""
+  import brax_baselines
+  blocks = _check_common(cfg)
+  own = [o.split("=", 1)[0] for o in argv if o.startswith(("train.", "hyper."))]
+  if own:
+    raise UsageError(f"{own[0]}: algo={cfg.algo} is brax's and takes no train.* or hyper.* "
+                     f"settings; its settings are brax.* (experiments/configs/algo/"
+                     f"{cfg.algo}.yaml)")
+  if cfg.resume:
+    raise UsageError(f"resume=true: algo={cfg.algo} cannot resume (brax's train functions "
+                     f"start from scratch)")
+  try:
+    brax_baselines.check(cfg, blocks)
+  except ValueError as e:
+    raise UsageError(str(e)) from None
+  return blocks
+
+
+def build(cfg):
+  """(env, Trainer, Hyper, n_blocks) from a composed config; UsageError on bad values."""
+  from omegaconf import OmegaConf
+
+  from hirl_jax.train import TrainConfig
+
+  _check_common(cfg)
   train_kw = OmegaConf.to_container(cfg.train)
   hyper_kw = OmegaConf.to_container(cfg.hyper)
   defaults = TrainConfig()
@@ -147,18 +188,14 @@ def build(cfg):
   for k, v in hyper_kw.items():
     if k not in ("lo", "hi"):
       hyper_kw[k] = _typed(f"hyper.{k}", v, 0.0)
+  c = {k: cfg[k] for k in ("env", "algo", "steps", "eval_every", "eval_episodes")}
   try:
-    env = envs.make(cfg.env, **OmegaConf.to_container(cfg.env_overrides))
-    tc = TrainConfig(algo=cfg.algo, total_steps=cfg.steps, eval_every=cfg.eval_every,
-                     eval_episodes=cfg.eval_episodes, **train_kw)
-    # Round the budget up to whole evaluation blocks.
-    blocks = -(-cfg.steps // cfg.eval_every)
-    tc = dataclasses.replace(tc, total_steps=blocks * cfg.eval_every)
-    trainer = make_train(env, tc)
-    hyper = Hyper(lo=TD3Hyper(**hyper_kw.pop("lo")), hi=TD3Hyper(**hyper_kw.pop("hi")),
-                  **hyper_kw)
+    env, trainer, hyper, blocks = build_from_config(
+        {**c, "env_overrides": OmegaConf.to_container(cfg.env_overrides), "train": train_kw,
+         "hyper": hyper_kw})
   except (ValueError, TypeError) as e:
     raise UsageError(str(e)) from None
+  tc = trainer.cfg
   need, have = estimate_memory(trainer, hyper, cfg.seeds)
   if need > have:
     raise UsageError(f"seeds={cfg.seeds}, train.buffer_size={tc.buffer_size}: estimated memory "
@@ -212,39 +249,63 @@ def prepare_out(cfg) -> str:
   return out
 
 
-def latest_checkpoint(path: str):
-  """The newest complete checkpoint's step in `path` (None if none). Orbax writes each into a
-  temporary folder and renames it when complete, so a save cut short is not listed."""
-  if not os.path.isdir(path):
-    return None
-  steps = [int(d) for d in os.listdir(path) if d.isdigit()
-           and os.path.isdir(os.path.join(path, d))]
-  return max(steps) if steps else None
+def _write_results(cfg, out, rows, names, seeds) -> dict:
+  """metrics.csv, summary.json (over the first `seeds` seeds) and both plots."""
+  import results
+  results.write_csv(os.path.join(out, "metrics.csv"), rows)
+  summary = results.summarize([r for r in rows if r["seed"] < seeds], names, seeds)
+  results.write_json(os.path.join(out, "summary.json"), summary)
+  results.plot_learning_curves([(cfg.algo, rows)], os.path.join(out, "learning_curves.png"))
+  results.plot_best_final([(cfg.algo, summary)], os.path.join(out, "best_final.png"))
+  return summary
 
 
-def to_checkpoint(state) -> dict:
-  """The state's leaves by index, without the zero-size ones (orbax cannot store those; some
-  mjx.Data fields are empty)."""
-  import jax
-  return {str(i): x for i, x in enumerate(jax.tree.leaves(state)) if x.size}
+def _print_summary(out, summary, names) -> None:
+  for g in names:
+    st = summary["stats"]["final_success"][g]
+    print(f"{g}: final success {summary['final_success'][g]} (mean {st['mean']:.2f}, 95% CI "
+          f"{st['ci95'][0]:.2f}-{st['ci95'][1]:.2f}), best {summary['best_success'][g]}")
+  print(f"results in {os.path.abspath(out)}/ (config.yaml, metrics.csv, summary.json, "
+        f"learning_curves.png, best_final.png, checkpoints/)")
 
 
-def from_checkpoint(manager, step, abstract_state):
-  """Restores `to_checkpoint`'s dict into the structure of `abstract_state`."""
-  import jax
-  import jax.numpy as jnp
-  import orbax.checkpoint as ocp
-  leaves, treedef = jax.tree.flatten(abstract_state)
-  target = {str(i): x for i, x in enumerate(leaves) if x.size}
-  saved = manager.restore(step, args=ocp.args.StandardRestore(target))
-  return jax.tree.unflatten(treedef, [saved[str(i)] if x.size else jnp.zeros(x.shape, x.dtype)
-                                      for i, x in enumerate(leaves)])
+def main_brax(cfg, blocks, out, t_start) -> int:
+  """algo=brax_sac / brax_ppo: experiments/brax_baselines.py."""
+  import brax_baselines
+  import envs
+  import results
+
+  with open(os.path.join(out, "config.yaml"), "w") as f:
+    f.write(_config_text(cfg))
+  names = list(envs.TASKS[cfg.env].eval_goal_names)
+  tb = results.TensorBoardLog(out, cfg.seeds) if "tensorboard" in loggers(cfg) else None
+  written = [0]
+
+  def on_rows(rows, seeds_done):
+    results.write_csv(os.path.join(out, "metrics.csv"), rows)
+    if tb is not None:
+      tb.write(rows[written[0]:])
+    written[0] = len(rows)
+    if seeds_done:
+      _write_results(cfg, out, rows, names, seeds_done)
+    last = rows[-len(names):]
+    print(f"{cfg.env}/{cfg.algo} seed {last[0]['seed']} step {last[0]['step']}: "
+          + ", ".join(f"{r['goal']}={r['success']:.2f}" for r in last), flush=True)
+
+  rows = brax_baselines.run(cfg, blocks, out, t_start, on_rows)
+  if tb is not None:
+    tb.close()
+  _print_summary(out, _write_results(cfg, out, rows, names, cfg.seeds), names)
+  return 0
 
 
 def main(argv: list[str]) -> int:
   t_start = time.perf_counter()  # the `seconds` column counts from here: compile included
   try:
     cfg = compose(argv)
+    if cfg.algo.startswith("brax_"):
+      blocks = build_brax(cfg, argv)
+      return main_brax(cfg, blocks, prepare_out(cfg), t_start)
     env, trainer, hyper, blocks = build(cfg)
     out = prepare_out(cfg)
   except UsageError as e:
@@ -282,6 +343,7 @@ def main(argv: list[str]) -> int:
     with open(os.path.join(out, "config.yaml"), "w") as f:
       f.write(_config_text(cfg))
     state = init(keys, hyper)
+  tb = results.TensorBoardLog(out, seeds) if "tensorboard" in loggers(cfg) else None
   bar = tqdm(total=blocks * cfg.eval_every, initial=start * cfg.eval_every, unit="step",
              desc=f"{cfg.env}/{cfg.algo}", dynamic_ncols=True)
   t_loop, steps_start = time.perf_counter(), start * cfg.eval_every
@@ -300,11 +362,9 @@ def main(argv: list[str]) -> int:
                      "return": float(m["return"][s, gi]),
                      "final_distance": float(m["final_distance"][s, gi]),
                      **{k: float(v[s]) for k, v in losses.items()}})
-    results.write_csv(os.path.join(out, "metrics.csv"), rows)
-    summary = results.summarize(rows, names, seeds)
-    results.write_json(os.path.join(out, "summary.json"), summary)
-    results.plot_learning_curves([(cfg.algo, rows)], os.path.join(out, "learning_curves.png"))
-    results.plot_best_final([(cfg.algo, summary)], os.path.join(out, "best_final.png"))
+    _write_results(cfg, out, rows, names, seeds)
+    if tb is not None:
+      tb.write(rows[-seeds * len(names):])
     faulty = [s for s in range(seeds)
               if m["nonfinite_losses"][s] > 0 or m["nonfinite_params"][s] > 0]
     if faulty:  # stop at this chunk boundary; this block's state is not checkpointed
@@ -326,13 +386,9 @@ def main(argv: list[str]) -> int:
                      **{g: f"{np.mean(m['success'][:, gi]):.2f}" for gi, g in enumerate(names)}})
   bar.close()
   manager.close()
-  summary = results.summarize(rows, names, seeds)
-  for g in names:
-    st = summary["stats"]["final_success"][g]
-    print(f"{g}: final success {summary['final_success'][g]} (mean {st['mean']:.2f}, 95% CI "
-          f"{st['ci95'][0]:.2f}-{st['ci95'][1]:.2f}), best {summary['best_success'][g]}")
-  print(f"results in {os.path.abspath(out)}/ (config.yaml, metrics.csv, summary.json, "
-        f"learning_curves.png, best_final.png, checkpoints/)")
+  if tb is not None:
+    tb.close()
+  _print_summary(out, results.summarize(rows, names, seeds), names)
   return 0
 
 

@@ -1,4 +1,9 @@
 """HiRL and HIRO as pure JAX functions (TD3 at both levels, relabeling, relearning).
 
-Not built yet: see the open issues. The environments live in `envs`.
+`hirl_jax.train.make_train` builds the trainer; `hirl_jax.load_policy(OUT)` loads a trained
+policy from a run folder (hirl_jax/runs.py). The environments live in `envs`.
 """
+
+from hirl_jax.runs import Policy, load_policy
+
+__all__ = ["Policy", "load_policy"]

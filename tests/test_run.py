@@ -322,3 +322,68 @@ def test_nonfinite_params_stop_the_run_and_keep_the_last_good_checkpoint(tmp_pat
     rows = list(csv.DictReader(f))
   assert {r["step"] for r in rows} == {"800", "1600"}  # the bad block's numbers are kept
   assert all(float(r["nonfinite_params"]) > 0 for r in rows if r["step"] == "1600")
+
+
+def test_load_policy_acts_as_the_trainer_and_reproduces_the_final_evaluation(tiny_run):
+  """hirl_jax.load_policy on the tiny run's last checkpoint: its actions are the trainer's own
+  acting path (`_subgoal`, `_low_action`, the goal transition) on the restored state, and its
+  episodes reproduce metrics.csv's final success within the evaluation noise."""
+  import jax
+  import jax.numpy as jnp
+
+  from hirl_jax import hiro, load_policy
+  policy = load_policy(str(tiny_run), seed=1)
+  env, tr, st = policy.env, policy.trainer, policy.state
+  assert policy.checkpoint == 2 and tr.cfg.hierarchical
+  # the restored parameters are the checkpoint's, not a fresh init
+  fresh = jax.jit(tr.init)(jax.random.PRNGKey(0), st.hyper)
+  assert not np.allclose(jax.tree.leaves(fresh.lo.actor)[0], jax.tree.leaves(st.lo.actor)[0])
+  k1, k2 = jax.random.split(jax.random.PRNGKey(5))
+  obs = jax.random.normal(k1, (2, env.observation_size)) * 3
+  goal = env.eval_goals[:2]
+  a0, c1 = policy.act(policy.init(), obs[0], goal[0])
+  es = env.reset_lazy(k2, goal[0]).replace(obs=obs[0])
+  g_want = tr._subgoal(st, jax.tree.map(lambda x: x[None], es), None, False, False)[0][0]
+  np.testing.assert_allclose(c1.subgoal, g_want, rtol=1e-5, atol=1e-5)
+  np.testing.assert_allclose(a0, tr._low_action(st, obs[:1], g_want[None], None, False,
+                                                 False)[0], rtol=1e-5, atol=1e-5)
+  a1, c2 = policy.act(c1, obs[1], goal[0])  # within the segment: the goal transition
+  g1 = hiro.goal_transition(obs[0], g_want, obs[1], tr.dims)
+  np.testing.assert_allclose(c2.subgoal, g1, rtol=1e-5, atol=1e-5)
+  np.testing.assert_allclose(a1, tr._low_action(st, obs[1:], g1[None], None, False, False)[0],
+                             rtol=1e-5, atol=1e-5)
+  c = policy.init().replace(t=jnp.int32(tr.cfg.c))  # a new segment: a new subgoal
+  np.testing.assert_allclose(policy.act(c, obs[1], goal[0])[1].subgoal, tr._subgoal(
+      st, jax.tree.map(lambda x: x[None], es.replace(obs=obs[1])), None, False, False)[0][0],
+      rtol=1e-5, atol=1e-5)
+  # episodes from the eval goals: the final evaluation's success within 3 binomial SDs
+  n_ep = 10
+  step, reset = jax.jit(env.step), jax.jit(env.reset)
+  rows = {r["goal"]: r["success"] for r in results.read_rows(str(tiny_run / "metrics.csv"))
+          if r["seed"] == 1 and r["step"] == 1600}
+  for gi, name in enumerate(env.eval_goal_names):
+    wins = 0
+    for e in range(n_ep):
+      s, carry = reset(jax.random.PRNGKey(100 + e), env.eval_goals[gi]), policy.init()
+      for _ in range(env.config.episode_length):
+        action, carry = policy.act(carry, s.obs, s.info["goal"])
+        s = step(s, action)
+      wins += bool(s.info["success"])
+    p = (wins / n_ep + rows[name]) / 2
+    assert abs(wins / n_ep - rows[name]) <= 3 * np.sqrt(p * (1 - p) * (1 / n_ep + 1 / 2)) + 1e-6
+  with pytest.raises(ValueError, match="seed=5"):
+    load_policy(str(tiny_run), seed=5)
+
+
+def test_readme_load_policy_example_runs(tiny_run, capsys):
+  import re
+  readme = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "README.md")
+  section = open(readme).read().split("## In the JAX RL ecosystem", 1)[1]
+  code = re.findall(r"```python\n(.*?)```", section, re.S)[0]
+  assert '"runs/pointmaze-hiro"' in code
+  scope = {}
+  exec(compile(code.replace('"runs/pointmaze-hiro"', repr(str(tiny_run))), "README.md", "exec"),
+       scope)
+  distance, success = capsys.readouterr().out.split()
+  assert float(distance) == pytest.approx(float(scope["state"].info["distance"]))
+  assert scope["policy"].trainer.cfg.hierarchical and scope["carry"].t == 100
