@@ -253,9 +253,10 @@ def _write_results(cfg, out, rows, names, seeds) -> dict:
   """metrics.csv, summary.json (over the first `seeds` seeds) and both plots."""
   import results
   results.write_csv(os.path.join(out, "metrics.csv"), rows)
-  summary = results.summarize([r for r in rows if r["seed"] < seeds], names, seeds)
+  done = [r for r in rows if r["seed"] < seeds]  # brax's seeds run one after another
+  summary = results.summarize(done, names, seeds)
   results.write_json(os.path.join(out, "summary.json"), summary)
-  results.plot_learning_curves([(cfg.algo, rows)], os.path.join(out, "learning_curves.png"))
+  results.plot_learning_curves([(cfg.algo, done)], os.path.join(out, "learning_curves.png"))
   results.plot_best_final([(cfg.algo, summary)], os.path.join(out, "best_final.png"))
   return summary
 

@@ -88,37 +88,61 @@ def test_eval_goals_are_dealt_round_robin_and_scored_at_the_last_step():
       np.testing.assert_allclose(m[f"success_{i}"][t], jnp.where(on, m["success"][t], 0.0))
 
 
-def test_brax_sac_learns_the_first_point_maze_goal(tmp_path):
-  """algo=brax_sac through the runner: success >= 0.8 on (16, 0) at some evaluation of an
-  8k-step run (1.0 at 4.5k and 8k when measured), as flat TD3 does in 20k steps; the files the other algorithms write, and
-  TensorBoard scalars equal to metrics.csv's."""
-  out = tmp_path / "sac"
-  argv = ["env=pointmaze", "algo=brax_sac", "steps=8000", "eval_every=4000", "eval_episodes=5",
-          "brax.min_replay_size=1000", "brax.batch_size=128", "logger=csv,tensorboard",
-          f"out={out}"]
-  assert run.main(argv) == 0
-  summary = json.loads((out / "summary.json").read_text())
-  assert summary["best_success"]["16,0"][0] >= 0.8, summary
+@pytest.mark.parametrize("algo", ["brax_sac", "brax_ppo"])
+def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, monkeypatch):
+  """The runner's side of algo=brax_*: what it passes to brax's train, and how brax's eval
+  metrics become metrics.csv rows (x G for the round-robin goals), summary.json, TensorBoard
+  and a compare.py overlay. brax's train is replaced by one that checks its arguments and
+  reports known metrics: running brax's trainers costs minutes of compiling per test
+  (measured by hand: docs/results/point/README.md)."""
+  import inspect
+
+  import brax_baselines
+  real = brax_baselines.train_fn(algo)
+  calls = []
+
+  def fake_train(**kw):
+    calls.append(kw)
+    assert kw["wrap_env_fn"] is envs.brax_wrap and kw["deterministic_eval"] is True
+    assert kw["num_eval_envs"] == 3 * 4 and kw["num_evals"] == 3 and kw["episode_length"] == 100
+    assert kw["eval_env"].env.config.mode == "eval" and kw["environment"].env.config.mode == "train"
+    assert kw["num_envs"] == 8 and kw["seed"] == 7 + len(calls) - 1
+    kw["progress_fn"](0, {"eval/episode_success_0": 9.0})  # brax's eval before training: skipped
+    for b, step in enumerate((2010, 4020)):
+      m = {f"eval/episode_{c}_{i}": np.float32((i + 1) * (b + 1) * 0.05 + len(calls))
+           for c in ("success", "any_success", "final_distance", "return") for i in range(3)}
+      kw["progress_fn"](step, {**m, "training/critic_loss": 0.5 * b, "training/sps": 1e3})
+    return None, None, {}
+
+  fake_train.__signature__ = inspect.signature(real)
+  monkeypatch.setattr(brax_baselines, "train_fn", lambda a: fake_train)
+  out = tmp_path / algo
+  assert run.main(["env=pointmaze", f"algo={algo}", "seeds=2", "seed=7", "steps=4000",
+                   "eval_every=2000", "eval_episodes=4", "brax.num_envs=8",
+                   "brax.min_replay_size=100", "logger=csv,tensorboard", f"out={out}"]
+                  if algo == "brax_sac" else
+                  ["env=pointmaze", f"algo={algo}", "seeds=2", "seed=7", "steps=4000",
+                   "eval_every=2000", "eval_episodes=4", "brax.num_envs=8",
+                   "logger=csv,tensorboard", f"out={out}"]) == 0
+  assert len(calls) == 2
+  ckpt = "checkpoint_logdir" if algo == "brax_sac" else "save_checkpoint_path"
+  assert calls[1][ckpt] == os.path.abspath(out / "checkpoints" / "seed_1")
   rows = results.read_rows(str(out / "metrics.csv"))
-  assert [r["step"] for r in rows if r["goal"] == "16,0"][-1] >= 8000
+  assert len(rows) == 2 * 2 * 3  # seeds x evaluations x goals
+  for r in rows:
+    i, b = ["16,0", "16,16", "0,16"].index(r["goal"]), [2010, 4020].index(r["step"])
+    want = 3 * ((i + 1) * (b + 1) * 0.05 + r["seed"] + 1)
+    for c in ("success", "any_success", "final_distance", "return"):
+      assert r[c] == pytest.approx(want, rel=1e-6), (r, c)
+    assert r["critic_loss"] == 0.5 * b and "sps" not in r
+  summary = json.loads((out / "summary.json").read_text())
+  assert summary["final_success"]["16,16"] == pytest.approx([3 * (0.2 + 1), 3 * (0.2 + 2)])
+  tb = results.read_tensorboard(str(out / "tensorboard" / "seed_1"))
+  assert tb["eval/16_0/success"] == [(2010, pytest.approx(3 * 2.05)), (4020, pytest.approx(3 * 2.1))]
+  assert tb["train/critic_loss"] == [(2010, 0.0), (4020, 0.5)]
   for f in ("config.yaml", "learning_curves.png", "best_final.png"):
     assert (out / f).stat().st_size > 0, f
-  tb = results.read_tensorboard(str(out / "tensorboard" / "seed_0"))
-  for g in ("16,0", "16,16", "0,16"):
-    want = [(r["step"], r["success"]) for r in rows if r["goal"] == g]
-    got = tb[f"eval/{results.tag(g)}/success"]
-    assert [s for s, _ in got] == [s for s, _ in want]
-    np.testing.assert_allclose([v for _, v in got], [v for _, v in want], rtol=1e-6)
-  np.testing.assert_allclose([v for _, v in tb["train/critic_loss"]],
-                             [r["critic_loss"] for r in rows if r["goal"] == "16,0"], rtol=1e-6)
-  # brax_ppo on a tiny budget writes the same files; compare.py overlays the two
-  ppo_out = tmp_path / "ppo"
-  assert run.main(["env=pointmaze", "algo=brax_ppo", "steps=640", "eval_every=320",
-                   "eval_episodes=2", "brax.num_envs=8", "brax.batch_size=8",
-                   "brax.num_minibatches=4", f"out={ppo_out}"]) == 0
-  ppo_rows = results.read_rows(str(ppo_out / "metrics.csv"))
-  assert len(ppo_rows) == 2 * 3 and all(np.isfinite(r["final_distance"]) for r in ppo_rows)
-  assert compare.main([str(out), str(ppo_out), "--out", str(tmp_path / "cmp")]) == 0
+  assert compare.main([str(out), str(out), "--out", str(tmp_path / "cmp")]) == 0
 
 
 @pytest.mark.parametrize("args,words", [
