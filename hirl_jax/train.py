@@ -541,8 +541,9 @@ class Trainer:
                   ) -> tuple[jax.Array, PolicyCarry]:
     """The noise-free policy for one env: (action, next carry) from its obs and task goal. A
     hierarchy picks a subgoal with the high level every c steps and moves it by the goal
-    transition in between; the low level acts on it. Evaluation and `hirl_jax.load_policy`
-    both act through this."""
+    transition in between; the low level acts on it: what `evaluate` does with `_subgoal` and
+    `_low_action` per segment (tests/test_run.py checks the two agree), one step at a time
+    for `hirl_jax.load_policy` and experiments/render.py."""
     flat = jnp.concatenate([obs, goal], axis=-1)
     if not self.cfg.hierarchical:
       return self.lo_nets.act(st.lo.actor, flat), carry.replace(t=carry.t + 1)
@@ -553,25 +554,32 @@ class Trainer:
     return action, PolicyCarry(t=carry.t + 1, subgoal=g, prev_obs=obs)
 
   def evaluate(self, st: TrainState, key: jax.Array) -> dict:
-    """`eval_episodes` noise-free episodes per eval goal, acting by `policy_step`. Per goal:
-    success at the final step, success at any step, and the mean return."""
+    """`eval_episodes` noise-free episodes per eval goal. Per goal: success at the final step,
+    success at any step, and the mean return."""
     env, cfg = self.env, self.cfg
     goals = env.eval_goals
     n_goals, n_ep = goals.shape[0], cfg.eval_episodes
-    n = n_goals * n_ep
-    es = jax.vmap(self._reset)(jax.random.split(key, n), jnp.repeat(goals, n_ep, 0))
-    carry = jax.tree.map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), self.policy_init())
-    act = jax.vmap(self.policy_step, in_axes=(None, 0, 0, 0))
+    es = jax.vmap(self._reset)(jax.random.split(key, n_goals * n_ep), jnp.repeat(goals, n_ep, 0))
+    length = env.config.episode_length
 
-    def step(c, _):
-      es, pc, ret, anyok = c
-      action, pc = act(st, pc, es.obs, es.info["goal"])
-      es2 = jax.vmap(env.step)(es, action)
-      return (es2, pc, ret + es2.reward, anyok | es2.info["success"]), None
+    def seg(carry, _):
+      es, ret, anyok = carry
+      g = (self._subgoal(st, es, None, False, False)[0] if cfg.hierarchical
+           else jnp.zeros((es.obs.shape[0], 0)))
 
-    zeros = jnp.zeros(n)
-    (es, _, ret, anyok), _ = jax.lax.scan(step, (es, carry, zeros, zeros.astype(bool)), None,
-                                          env.config.episode_length)
+      def step(c2, _):
+        es, g, ret, anyok = c2
+        obs_in = es.obs if cfg.hierarchical else self._flat_obs(es)
+        es2 = jax.vmap(env.step)(es, self._low_action(st, obs_in, g, None, False, False))
+        g2 = hiro.goal_transition(es.obs, g, es2.obs, self.dims) if cfg.hierarchical else g
+        return (es2, g2, ret + es2.reward, anyok | es2.info["success"]), None
+
+      (es, _, ret, anyok), _ = jax.lax.scan(step, (es, g, ret, anyok), None, cfg.c)
+      return (es, ret, anyok), None
+
+    zeros = jnp.zeros(n_goals * n_ep)
+    (es, ret, anyok), _ = jax.lax.scan(seg, (es, zeros, zeros.astype(bool)), None,
+                                       length // cfg.c)
     per_goal = lambda x: x.reshape(n_goals, n_ep).astype(jnp.float32).mean(1)
     return {"success": per_goal(es.info["success"]), "any_success": per_goal(anyok),
             "return": per_goal(ret), "final_distance": per_goal(es.info["distance"])}
