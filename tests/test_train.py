@@ -72,79 +72,91 @@ def _tiny(algo="hiro", total_steps=1_600):
   return make_train(env, cfg)
 
 
-def test_vmap_over_seeds_equals_separate_runs():
-  """vmap(train) over 2 keys against train on each key, over one block (400 warm-up steps, then
-  5 iterations of 20 low and 2 high updates). The initial states agree to 1e-6 (vmapped
-  elementwise code may round an ulp differently). After updates they agree to rounding: vmapped and single matmuls round differently, and
-  Adam's m / sqrt(v) turns that rounding into steps of up to lr (1e-3) on weights whose
-  gradient is near 0, so params are compared to 2e-3 absolute; the two seeds' params differ
-  by more than 0.1, so a swapped or shared seed fails."""
+# One vmapped program over seeds and hyperparameters, shared by the tests below (and by the
+# sharded run's comparison): entry 0 is seed 0 at the defaults, entry 1 seed 1 with the low
+# critic's learning rate 0.
+SWEEP = [Hyper(), Hyper(lo=TD3Hyper(critic_lr=0.0))]
+
+
+def _entry(hyper, i):
+  return jax.tree.map(lambda x: x[i], hyper)
+
+
+@pytest.fixture(scope="module")
+def vmapped_tiny():
+  """One block of `_tiny` (400 warm-up steps, then 5 iterations of 20 low and 2 high updates),
+  vmapped over SWEEP's two entries."""
   trainer = _tiny(total_steps=800)
-  keys = jax.random.split(jax.random.PRNGKey(1), 2)
+  keys, hyper = jax.random.split(jax.random.PRNGKey(1), 2), stack_hypers(SWEEP)
+  st_v, m_v = jax.jit(jax.vmap(trainer.train))(keys, hyper)
+  return trainer, keys, hyper, st_v, m_v
+
+
+def test_vmap_over_seeds_and_hyperparameters_equals_separate_runs(vmapped_tiny):
+  """vmap(train) over 2 (key, hyper) entries against train on each. The initial states agree to
+  1e-6 (vmapped elementwise code may round an ulp differently). After updates they agree to
+  rounding: vmapped and single matmuls round differently, and Adam's m / sqrt(v) turns that
+  rounding into steps of up to lr (1e-3) on weights whose gradient is near 0, so params are
+  compared to 2e-3 absolute; the two entries' params differ by more than 0.1, so a swapped or
+  shared seed fails. Numeric hyperparameters are leaves: the entry with critic lr 0 leaves its
+  low critic where it started, the other moves it."""
+  trainer, keys, hyper, st_v, m_v = vmapped_tiny
   train = jax.jit(trainer.train)
-  init_v = jax.vmap(trainer.init)(keys)
-  st_v, m_v = jax.jit(jax.vmap(trainer.train))(keys)
+  init_v = jax.vmap(trainer.init)(keys, hyper)
   params = lambda st: [np.asarray(x) for x in jax.tree.leaves((st.lo.actor, st.lo.critic,
                                                                  st.hi.actor, st.hi.critic))]
   for i in range(2):
-    init_i = jax.jit(trainer.init)(keys[i])
+    init_i = jax.jit(trainer.init)(keys[i], _entry(hyper, i))
     for a, b in zip(jax.tree.leaves(init_i), jax.tree.leaves(init_v)):
       np.testing.assert_allclose(np.asarray(a), np.asarray(b[i]), rtol=1e-6, atol=1e-7)
-    st_i, m_i = train(keys[i])
+    st_i, m_i = train(keys[i], _entry(hyper, i))
     for a, b in zip(params(st_i), params(st_v)):
       np.testing.assert_allclose(a, b[i], atol=2e-3)
     for k in m_i:
       np.testing.assert_allclose(np.asarray(m_i[k]), np.asarray(m_v[k][i]), rtol=1e-3,
                                  atol=1e-4, err_msg=k)
   assert max(np.abs(a[0] - a[1]).max() for a in params(st_v)) > 0.1
-  # and the seeds differ from each other
   assert not np.allclose(np.asarray(m_v["lo_critic"][0]), np.asarray(m_v["lo_critic"][1]))
+  moved = [max(float(jnp.abs(a[i] - b[i]).max()) for a, b in
+               zip(jax.tree.leaves(st_v.lo.critic), jax.tree.leaves(init_v.lo.critic)))
+           for i in range(2)]
+  assert moved[0] > 1e-3 and moved[1] == 0.0, moved
 
 
-def test_hyperparameters_vmap():
-  """Numeric hyperparameters are leaves: a learning-rate sweep runs as one vmapped program."""
-  trainer = _tiny()
-  hyper = stack_hypers([Hyper(lo=TD3Hyper(critic_lr=1e-3)), Hyper(lo=TD3Hyper(critic_lr=0.0))])
-  keys = jnp.stack([jax.random.PRNGKey(2)] * 2)
-  st0 = jax.vmap(trainer.init)(keys, hyper)
-  st, _ = jax.jit(jax.vmap(trainer.train))(keys, hyper)
-  # lr 0 leaves the low critic where it started; lr 1e-3 moves it
-  per_seed = [max(float(jnp.abs(a[i] - b[i]).max()) for a, b in
-                  zip(jax.tree.leaves(st.lo.critic), jax.tree.leaves(st0.lo.critic)))
-              for i in range(2)]
-  assert per_seed[0] > 1e-3 and per_seed[1] == 0.0, per_seed
-
-
-def test_sharded_seeds_equal_unsharded():
-  """The seed axis sharded over 2 (forced) CPU devices gives the unsharded run's result."""
+def test_sharded_seeds_equal_unsharded(vmapped_tiny, tmp_path):
+  """The same vmapped program with its entry axis sharded over 2 (forced) CPU devices, in a
+  process of its own, gives the unsharded run's metrics (tolerances: see above)."""
   code = textwrap.dedent("""
     import jax, numpy as np
     from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
     sys_path = __import__("sys").path.insert(0, %r)
-    from tests.test_train import _tiny
+    from hirl_jax.train import stack_hypers
+    from tests.test_train import SWEEP, _tiny
     assert len(jax.devices()) == 2, jax.devices()
-    trainer = _tiny(total_steps=800)  # one block: see test_vmap_over_seeds_equals_separate_runs
-    keys = jax.random.split(jax.random.PRNGKey(3), 2)
-    run = jax.jit(jax.vmap(trainer.train))
-    _, m_ref = run(keys)
-    mesh = Mesh(np.array(jax.devices()), ("seed",))
-    keys_sh = jax.device_put(keys, NamedSharding(mesh, P("seed")))
-    _, m_sh = run(keys_sh)
-    assert len(m_sh["lo_critic"].sharding.device_set) == 2
-    for k in m_ref:  # tolerances: see test_vmap_over_seeds_equals_separate_runs
-      np.testing.assert_allclose(np.asarray(m_ref[k]), np.asarray(m_sh[k]), rtol=1e-3, atol=1e-4)
+    trainer = _tiny(total_steps=800)
+    sh = NamedSharding(Mesh(np.array(jax.devices()), ("seed",)), P("seed"))
+    keys = jax.device_put(jax.random.split(jax.random.PRNGKey(1), 2), sh)
+    hyper = jax.device_put(stack_hypers(SWEEP), sh)
+    _, m = jax.jit(jax.vmap(trainer.train))(keys, hyper)
+    assert len(m["lo_critic"].sharding.device_set) == 2
+    np.savez(%r, **{k: np.asarray(v) for k, v in m.items()})
     print("SHARDED_OK")
-  """ % ROOT)
-  env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2",
-         "PYTHONPATH": ROOT}
+  """ % (ROOT, str(tmp_path / "sharded.npz")))
+  flags = os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2"
+  env = {**os.environ, "XLA_FLAGS": flags, "PYTHONPATH": ROOT}
   r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                      cwd=ROOT, timeout=900)
   assert "SHARDED_OK" in r.stdout, r.stdout[-3000:] + r.stderr[-3000:]
+  m_sh, m_ref = np.load(tmp_path / "sharded.npz"), vmapped_tiny[4]
+  assert sorted(m_sh.files) == sorted(m_ref)
+  for k in m_ref:
+    np.testing.assert_allclose(np.asarray(m_ref[k]), m_sh[k], rtol=1e-3, atol=1e-4, err_msg=k)
 
 
 def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
-  on, off = _tiny("hiro"), _tiny("hiro_norelabel")
-  st, _ = jax.jit(on.train)(jax.random.PRNGKey(4))
+  # one block, the program test_vmap_over_seeds_and_hyperparameters_equals_separate_runs runs
+  on, off = _tiny("hiro", total_steps=800), _tiny("hiro_norelabel", total_steps=800)
+  st, _ = jax.jit(on.train)(jax.random.PRNGKey(4), _entry(stack_hypers(SWEEP), 0))
   rows = buffer_sample(st.hi_buf, jax.random.PRNGKey(5), 64)
   b_off = off.high_batch(st, rows, jax.random.PRNGKey(6))
   np.testing.assert_array_equal(np.asarray(b_off.action), np.asarray(rows["g"]))
