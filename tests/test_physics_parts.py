@@ -61,9 +61,10 @@ def test_exact_newton_matches_converged_mjx_solver(task):
 
 @pytest.mark.parametrize("task", ["antpush"])
 def test_batched_newton_finishes_the_slow_envs_alone_with_the_same_steps(task):
-  """(On Push only: the compaction is the solver's own code, the same for every task, and
-  antfall's run cost CI 149 s; its solver's answers are checked above.) Under vmap the solver stops stepping the whole batch once at most 1/compact of it is still
-  running and finishes those envs in a small batch. Every env must take exactly the steps it
+  """Under vmap the solver stops stepping the whole batch once at most 1/compact of it is still
+  running and finishes those envs in a small batch. (On Push only: the compaction is the
+  solver's own code, the same for every task, and Fall's case cost 149 s of CI; Fall's solver
+  answers are checked above.) Every env must take exactly the steps it
   takes when the whole batch runs to the end (compact=1) or when it is solved alone (lax.map),
   and land on the same qacc. The states must leave a few slow envs, so that the small
   batch ran."""
