@@ -344,6 +344,9 @@ def main(argv: list[str]) -> int:
     with open(os.path.join(out, "config.yaml"), "w") as f:
       f.write(_config_text(cfg))
     state = init(keys, hyper)
+  # Committed to one device like a restored state, so that a run and its resumption lower to
+  # the same program: a resumed run loads it from the compilation cache instead of recompiling.
+  state = jax.device_put(state, jax.devices()[0])
   tb = results.TensorBoardLog(out, seeds) if "tensorboard" in loggers(cfg) else None
   bar = tqdm(total=blocks * cfg.eval_every, initial=start * cfg.eval_every, unit="step",
              desc=f"{cfg.env}/{cfg.algo}", dynamic_ncols=True)

@@ -177,6 +177,9 @@ class Trainer:
   def init(self, key: jax.Array, hyper: Hyper = Hyper()) -> TrainState:
     """Fresh networks, empty buffers and freshly reset environments."""
     cfg, env = self.cfg, self.env
+    # Strongly typed, as a checkpoint restores them: a Hyper of Python floats would otherwise
+    # give weak-typed leaves, and a resumed run a different program (a full recompile).
+    hyper = jax.tree.map(lambda x: jnp.asarray(x, jnp.result_type(x)), hyper)
     k_lo, k_hi, k_env, key = jax.random.split(key, 4)
     n_obs, n_act = env.observation_size, env.action_size
     lo = td3_init(self.lo_nets, k_lo, hyper.lo)
@@ -202,8 +205,9 @@ class Trainer:
       o = n_obs + self.task_goal_size
       lo_row = {"o": jnp.zeros(o, f32), "a": jnp.zeros(n_act, f32), "r": jnp.zeros((), f32),
                 "o2": jnp.zeros(o, f32), "d": jnp.zeros((), f32)}
-    return TrainState(key=key, hyper=hyper, lo=lo, hi=hi, student=student, lo_buf=buffer_init(lo_row, cfg.buffer_size),
-                      hi_buf=hi_buf, env=env_state, steps=jnp.zeros((), jnp.int32))
+    return TrainState(key=key, hyper=hyper, lo=lo, hi=hi, student=student,
+                      lo_buf=buffer_init(lo_row, cfg.buffer_size), hi_buf=hi_buf, env=env_state,
+                      steps=jnp.zeros((), jnp.int32))
 
   # Acting -----------------------------------------------------------------------------------
   def _flat_obs(self, env_state):

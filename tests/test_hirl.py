@@ -216,7 +216,7 @@ def test_p_threshold_decides_who_acts():
     assert np.isfinite(np.asarray(m[k])).all(), k
 
 
-@pytest.mark.parametrize("algo", ["hirl_noex", "hirl_norelabel", "td3"])
+@pytest.mark.parametrize("algo", ["hirl_noex", "td3"])  # hirl_norelabel: the test below
 def test_variants_train_with_finite_losses(algo):
   trainer = tiny(algo)
   _, m = jax.jit(trainer.train)(jax.random.PRNGKey(6))
@@ -230,7 +230,8 @@ def test_variants_train_with_finite_losses(algo):
 def test_hirl_norelabel_student_samples_only_the_newest_window():
   """Inside the loop: the buffer's rows older than the newest recent_window (50) get a reward
   of 1e6. With frozen learners (learning rates 0, so nothing diverges) the high level, which
-  samples the whole buffer, logs a huge TD loss; the student's stays at the normal scale."""
+  samples the whole buffer, logs a huge TD loss; the student's stays at the normal scale.
+  Before that, every level's losses stay finite in every iteration (the low level learns)."""
   trainer = tiny("hirl_norelabel")
   assert trainer.cfg.recent_window == 50 and not trainer.cfg.relabel
   st = jax.jit(trainer.init)(jax.random.PRNGKey(4),
@@ -238,7 +239,10 @@ def test_hirl_norelabel_student_samples_only_the_newest_window():
   it = jax.jit(trainer.iteration)
   last = trainer.cfg.total_steps // S - 1  # inside the second phase
   for i in range(last):
-    st, _ = it(st, jnp.int32(i))
+    st, log = it(st, jnp.int32(i))
+    for k, v in log.items():
+      assert np.isfinite(np.asarray(v)).all(), (i, k)
+  assert float(log["student_critic"]) != 0.0 and float(log["lo_critic"]) != 0.0
   rows_per_iter = trainer.cfg.segments_per_iter * trainer.cfg.num_envs
   old = int(st.hi_buf.size) + rows_per_iter - 50  # rows outside the window at update time
   assert old >= 20 and int(st.hi_buf.size) + rows_per_iter <= st.hi_buf.capacity

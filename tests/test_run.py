@@ -17,7 +17,7 @@ import results  # noqa: E402
 import run  # noqa: E402
 
 TINY = ["env=pointmaze", "seeds=2", "steps=1600", "eval_every=800", "eval_episodes=2",
-        "train.warmup_steps=400", "train.batch_size=32", "train.buffer_size=2000",
+        "train.warmup_steps=800", "train.batch_size=32", "train.buffer_size=2000",
         "train.hidden_lo=[32,32]", "train.hidden_hi=[32,32]", "train.num_envs=2"]
 
 
@@ -128,7 +128,19 @@ def test_resume_continues_from_the_checkpoint(tiny_run, tmp_path, capsys):
     w = csv.DictWriter(f, fieldnames=list(rows[0]))
     w.writeheader()
     w.writerows(rows)
-  assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true"]) == 0
+  # the resumed run compiles nothing: it loads the fresh run's program from the compilation
+  # cache (JAX records a cache miss only when it writes a new entry)
+  import jax
+  writes = []
+  def count(event, **_):
+    if event == "/jax/compilation_cache/cache_misses":
+      writes.append(event)
+  jax.monitoring.register_event_listener(count)
+  try:
+    assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true"]) == 0
+  finally:
+    jax.monitoring.unregister_event_listener(count)
+  assert writes == []
   assert "resuming" in capsys.readouterr().out
   with open(out / "metrics.csv") as f:
     new = list(csv.DictReader(f))
@@ -251,16 +263,15 @@ def test_parser_never_crashes():
   check()
 
 
-def test_same_seed_same_metrics_other_seed_differs(tiny_run, tmp_path):
-  """Determinism on CPU: the same config and seed write a metrics.csv identical to the byte in
-  every column but the wall-clock `seconds`."""
-  assert run.main(TINY + ["algo=hiro", f"out={tmp_path / 'again'}"]) == 0
-  assert _without_seconds(tmp_path / "again" / "metrics.csv") == _without_seconds(
-      tiny_run / "metrics.csv")
+def test_other_seed_differs(tiny_run, tmp_path):
+  """`seed=` changes the numbers of every row (the header stays). That the same seed
+  gives the same metrics.csv to the byte, in another process, is the SIGKILL test's comparison
+  below: its interrupted and resumed run must equal the tiny run in every column but `seconds`."""
   assert run.main(TINY + ["algo=hiro", "seed=1", f"out={tmp_path / 'other'}"]) == 0
-  other = (tmp_path / "other" / "metrics.csv").read_text().splitlines()
-  ref = (tiny_run / "metrics.csv").read_text().splitlines()
-  assert other[0] == ref[0] and other[1:] != ref[1:]
+  other = _without_seconds(tmp_path / "other" / "metrics.csv")
+  ref = _without_seconds(tiny_run / "metrics.csv")
+  assert other[0] == ref[0] and len(other) == len(ref)
+  assert all(a != b for a, b in zip(other[1:], ref[1:]))  # every (step, seed, goal) row
 
 
 def test_resume_refuses_a_folder_without_a_complete_checkpoint(tiny_run, tmp_path, capsys):
@@ -275,34 +286,35 @@ def test_resume_refuses_a_folder_without_a_complete_checkpoint(tiny_run, tmp_pat
   assert "no complete checkpoint" in capsys.readouterr().err
 
 
-def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tmp_path):
-  """A real run.py process, killed with SIGKILL at a random point after its first checkpoint,
-  then resumed, ends with the uninterrupted run's metrics.csv, every column but the wall-clock
-  `seconds` to the byte; that one goes on increasing across the cut."""
+def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tiny_run, tmp_path):
+  """A real run.py process of the tiny run, killed with SIGKILL while it is still running, at a
+  random point after its first checkpoint, then resumed, ends with the uninterrupted tiny run's
+  metrics.csv, every column but the wall-clock `seconds` to the byte; that one goes on
+  increasing across the cut."""
   import random
   import signal
   import subprocess
   import time
 
-  args = TINY + ["algo=hiro", "steps=3200"]  # 4 evaluations, a checkpoint after each
+  args = TINY + ["algo=hiro"]  # 2 evaluations, a checkpoint after each
   root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
   script = os.path.join(root, "experiments", "run.py")
   env = {**os.environ, "PYTHONPATH": root}
-  ref, cut = tmp_path / "ref", tmp_path / "cut"
-  assert run.main(args + [f"out={ref}"]) == 0
+  cut = tmp_path / "cut"
   p = subprocess.Popen([sys.executable, script, *args, f"out={cut}"], env=env,
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
   deadline = time.time() + 600
   while run.latest_checkpoint(str(cut / "checkpoints")) is None and p.poll() is None:
     assert time.time() < deadline
-    time.sleep(0.2)
-  time.sleep(random.Random(0).uniform(0.0, 3.0))
+    time.sleep(0.05)
+  time.sleep(random.Random(0).uniform(0.0, 1.0))
+  assert p.poll() is None, "the run ended before the kill: nothing was interrupted"
   p.send_signal(signal.SIGKILL)
-  p.wait()
+  assert p.wait() == -signal.SIGKILL
   r = subprocess.run([sys.executable, script, *args, f"out={cut}", "resume=true"], env=env,
                      capture_output=True, text=True, timeout=600)
   assert r.returncode == 0, r.stderr[-2000:]
-  assert _without_seconds(cut / "metrics.csv") == _without_seconds(ref / "metrics.csv")
+  assert _without_seconds(cut / "metrics.csv") == _without_seconds(tiny_run / "metrics.csv")
   secs = [float(r["seconds"]) for r in csv.DictReader(open(cut / "metrics.csv"))]
   assert secs == sorted(secs) and secs[-1] > secs[0]
 
@@ -312,8 +324,7 @@ def test_nonfinite_params_stop_the_run_and_keep_the_last_good_checkpoint(tmp_pat
   (block 2: block 1 is all warm-up). The run stops there with a message naming the seed and
   the step, exit code 3; checkpoint 1 stays, and no checkpoint of the bad block is written."""
   out = tmp_path / "nan"
-  args = TINY + ["algo=hiro", "steps=2400", "train.warmup_steps=800", "hyper.lo.critic_lr=inf",
-                 f"out={out}"]
+  args = TINY + ["algo=hiro", "steps=2400", "hyper.lo.critic_lr=inf", f"out={out}"]
   assert run.main(args) == 3
   err = capsys.readouterr().err
   assert "seed 0" in err and "1600" in err and "last good checkpoint is step 800" in err
