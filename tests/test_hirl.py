@@ -98,14 +98,15 @@ def _run_iterations_vmapped(trainer, hypers, until):
   return states, logs
 
 
-# Five settings of one tiny run (same key), vmapped; two phases fit (t_init 10S, t_student 4S,
+# Six settings of one tiny run (same key), vmapped; two phases fit (t_init 10S, t_student 4S,
 # 20S in all: phases 10S-14S and 14S-18S; the tail 18S-20S starts none):
 # 0: beta = 0 at both merges (no-op merges: the reference); 1: beta_start = 0.4 at the first
 # merge only; 2: beta_end = 0.2 at the last merge only; 3: the defaults; 4: frozen learners
-# (learning rates 0), no high-level noise and only the student proposing (p_threshold 0).
+# (learning rates 0), no high-level noise and only the student proposing (p_threshold 0);
+# 5: only the high level proposing (p_threshold 1).
 FROZEN = Hyper(p_threshold=0.0, hi=TD3Hyper(actor_lr=0.0, critic_lr=0.0, explore_noise=0.0))
 PHASE_HYPERS = [Hyper(beta_start=0.0, beta_end=0.0), Hyper(beta_start=0.4, beta_end=0.0),
-                Hyper(beta_start=0.0, beta_end=0.2), Hyper(), FROZEN]
+                Hyper(beta_start=0.0, beta_end=0.2), Hyper(), FROZEN, Hyper(p_threshold=1.0)]
 I_START, I_TAIL = T_INIT // S, (T_INIT + 8 * S) // S  # first phase's and the tail's iterations
 PHASE_STARTS = (I_START, I_START + 4)
 
@@ -203,17 +204,16 @@ def test_no_phase_fits_is_a_clear_error():
 
 
 def test_p_threshold_decides_who_acts():
-  """p_threshold = 1: only the high level proposes subgoals; 0: only the student (after
-  t_init; before it no student exists). One vmapped program over the two values."""
-  trainer = tiny("hirl")
-  hyper = stack_hypers([Hyper(p_threshold=1.0), Hyper(p_threshold=0.0)])
-  keys = jnp.stack([jax.random.PRNGKey(5)] * 2)
-  _, m = jax.jit(jax.vmap(trainer.train))(keys, hyper)
-  frac = np.asarray(m["student_subgoals"])  # (2 settings, 2 blocks); block 2 is all after t_init
-  assert frac[0].tolist() == [0.0, 0.0]
-  assert frac[1, 0] == 0.0 and frac[1, 1] == 1.0
+  """p_threshold = 1 (setting 5): only the high level proposes subgoals, phases or not;
+  0 (setting 4): only the student, in every iteration of a phase, and the high level outside
+  them (before t_init and in the tail no student exists). The same vmapped run as above."""
+  _, _, logs = _phase_run()
+  frac = np.array([np.asarray(l["student_subgoals"]) for l in logs])  # (iterations, settings)
+  assert (frac[:, 5] == 0.0).all(), frac[:, 5]
+  assert (frac[I_START:I_TAIL, 4] == 1.0).all() and (frac[:I_START, 4] == 0.0).all()
+  assert (frac[I_TAIL:, 4] == 0.0).all(), frac[:, 4]
   for k in ("hi_critic", "hi_actor", "student_critic", "student_actor", "lo_critic"):
-    assert np.isfinite(np.asarray(m[k])).all(), k
+    assert np.isfinite(np.array([np.asarray(l[k])[5] for l in logs])).all(), k
 
 
 @pytest.mark.parametrize("algo", ["hirl_noex", "td3"])  # hirl_norelabel: the test below
