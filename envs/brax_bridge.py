@@ -168,23 +168,29 @@ class FreshAutoReset(Wrapper):
     state = self.env.step(state, action)
     base = self.env.unwrapped
     keys = jax.vmap(jax.random.split)(state.info["reset_key"])
-    if base._eval:  # an eval slot keeps its goal
-      fresh = jax.vmap(lambda k, g: base.reset_to(k, g, lazy=True))(keys[:, 0],
-                                                                   state.info["goal"])
-    else:
-      fresh = jax.vmap(lambda k: base.reset_to(k, lazy=True))(keys[:, 0])
     done = state.done > 0
 
-    def pick(new, old):
-      return jnp.where(done.reshape(done.shape + (1,) * (old.ndim - 1)), new, old)
+    def restart(state):
+      if base._eval:  # an eval slot keeps its goal
+        fresh = jax.vmap(lambda k, g: base.reset_to(k, g, lazy=True))(keys[:, 0],
+                                                                     state.info["goal"])
+      else:
+        fresh = jax.vmap(lambda k: base.reset_to(k, lazy=True))(keys[:, 0])
 
-    info = dict(state.info)
-    for k in fresh.info:
-      info[k] = pick(fresh.info[k], state.info[k])
-    info["reset_key"] = keys[:, 1]
-    return state.replace(pipeline_state=jax.tree.map(pick, fresh.pipeline_state,
-                                                     state.pipeline_state),
-                         obs=pick(fresh.obs, state.obs), info=info)
+      def pick(new, old):
+        return jnp.where(done.reshape(done.shape + (1,) * (old.ndim - 1)), new, old)
+
+      info = dict(state.info)
+      for k in fresh.info:
+        info[k] = pick(fresh.info[k], state.info[k])
+      return state.replace(pipeline_state=jax.tree.map(pick, fresh.pipeline_state,
+                                                       state.pipeline_state),
+                           obs=pick(fresh.obs, state.obs), info=info)
+
+    # Most steps end no episode: the resets and the select over every mjx.Data field then run
+    # only when one does (a real branch, unless the wrapped env is itself vmapped).
+    state = jax.lax.cond(jnp.any(done), restart, lambda s: s, state)
+    return state.replace(info={**state.info, "reset_key": keys[:, 1]})
 
 
 def brax_wrap(env: Env, episode_length: int = 1000, action_repeat: int = 1,

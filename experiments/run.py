@@ -39,6 +39,17 @@ CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
 GROUPS = ("env", "algo", "schedule")  # config groups: `key=name` picks configs/<key>/<name>.yaml
 
 
+def use_compilation_cache() -> None:
+  """JAX's persistent compilation cache, in $JAX_COMPILATION_CACHE_DIR or the repository's
+  .jax_cache: a rerun, or a resumed run, loads its compiled programs instead of compiling."""
+  import jax
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  jax.config.update("jax_compilation_cache_dir", os.environ.get(
+      "JAX_COMPILATION_CACHE_DIR", os.path.join(root, ".jax_cache")))
+  if "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS" not in os.environ:
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+
 class UsageError(Exception):
   """Bad input: reported as one line, exit code 2, before anything is compiled."""
 
@@ -272,6 +283,7 @@ def _print_summary(out, summary, names) -> None:
 
 def main_brax(cfg, blocks, out, t_start) -> int:
   """algo=brax_sac / brax_ppo: experiments/brax_baselines.py."""
+  use_compilation_cache()
   import brax_baselines
   import envs
   import results
@@ -312,6 +324,7 @@ def main(argv: list[str]) -> int:
   except UsageError as e:
     print(f"run.py: {e}", file=sys.stderr)
     return 2
+  use_compilation_cache()
   import jax
   import numpy as np
   import orbax.checkpoint as ocp

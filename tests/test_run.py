@@ -228,6 +228,24 @@ def test_hirl_phases_scale_with_the_budget(env):
   assert trainer.n_phases >= 4
 
 
+def test_run_uses_the_persistent_compilation_cache(monkeypatch, tmp_path):
+  """run.py turns JAX's persistent compilation cache on by itself (what lets a resumed run skip
+  compiling): in $JAX_COMPILATION_CACHE_DIR, else the repository's .jax_cache."""
+  import jax
+  before = jax.config.jax_compilation_cache_dir
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  try:
+    monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR", raising=False)
+    jax.config.update("jax_compilation_cache_dir", None)
+    run.use_compilation_cache()
+    assert jax.config.jax_compilation_cache_dir == os.path.join(root, ".jax_cache")
+    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "cache"))
+    run.use_compilation_cache()  # nothing compiles before the finally below puts it back
+    assert jax.config.jax_compilation_cache_dir == str(tmp_path / "cache")
+  finally:
+    jax.config.update("jax_compilation_cache_dir", before)
+
+
 def test_unwritable_out_is_refused(tmp_path, capsys):
   locked = tmp_path / "locked"
   locked.mkdir()
