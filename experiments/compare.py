@@ -84,8 +84,8 @@ def main(argv):
   print("reached: seeds with success >= 0.8 at some evaluation; steps to, min to: the median "
         "over those seeds of the first such evaluation's env steps and wall-clock minutes")
   if len(a.runs) > 1:
-    print(f"\nagainst {labels[0]} (its IQM minus the other's; bootstrap 95 % CI; "
-          "Mann-Whitney U p across seeds):")
+    print(f"\nagainst {labels[0]} ({labels[0]}'s IQM minus each run's, so > 0 where {labels[0]} "
+          "is ahead; bootstrap 95 % CI; Mann-Whitney U p across seeds):")
     if min(s["seeds"] for s in summaries) < 5:
       print("(fewer than 5 seeds in a run: its bootstrap CI understates the uncertainty; "
             "the rank test's p is the figure to read, and with 2 seeds against 2 it is never small)")

@@ -235,11 +235,16 @@ def test_fall_block_bridges_the_chasm():
 
 
 def test_vmap_matches_single_envs():
+  """A vmapped step of 3 envs against each env stepped alone. The 3 starts are the module's
+  compiled single reset, stacked (a vmapped reset would be one more ant program to compile; the
+  trainer's and test_faithful.py's vmapped resets run it)."""
   s = sim("antmaze")
-  keys = jax.random.split(KEY, 3)
+  starts = [s.reset(k) for k in jax.random.split(KEY, 3)]
   step = jax.jit(s.env.step)
   acts = jax.random.uniform(KEY, (3, 8), minval=-30, maxval=30)
-  batched = jax.jit(jax.vmap(s.env.step))(jax.vmap(s.reset)(keys), acts)
+  batch = jax.tree.map(lambda *x: jnp.stack(x), *starts)
+  batched = jax.jit(jax.vmap(s.env.step))(batch, acts)
   for i in range(3):
-    one = step(s.reset(keys[i]), acts[i])
+    one = step(starts[i], acts[i])
     np.testing.assert_allclose(batched.obs[i], one.obs, rtol=1e-4, atol=1e-5)
+  assert not np.allclose(batched.obs[0], batched.obs[1])  # three different envs
