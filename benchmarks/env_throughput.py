@@ -42,11 +42,17 @@ def compile_rollout(env, batch: int, steps: int):
   return fn, compile_s
 
 
+REPEATS = 3  # readings per rate; the best is reported (one reading moved by ~20 % run to run)
+
+
 def timed_rate(fn, batch: int, steps: int, key: jax.Array) -> float:
-  """Env steps/s of one call of a `compile_rollout` function."""
-  t0 = time.perf_counter()
-  jax.block_until_ready(fn(key))
-  return batch * steps / (time.perf_counter() - t0)
+  """Env steps/s of a `compile_rollout` function: the best of REPEATS calls."""
+  best = 0.0
+  for r in range(REPEATS):
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(jax.random.fold_in(key, r)))
+    best = max(best, batch * steps / (time.perf_counter() - t0))
+  return best
 
 
 def mjx_rate(env, batch: int, steps: int) -> tuple[float, float]:
