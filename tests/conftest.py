@@ -1,10 +1,11 @@
-"""Shared test setup: the persistent compilation cache keeps reruns of the suite fast."""
+"""Shared test setup: the persistent compilation cache keeps reruns of the suite fast. It is the
+one experiments/run.py uses ($JAX_COMPILATION_CACHE_DIR, else the repository's .jax_cache)."""
 
 import os
+import sys
 
-import jax
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                "experiments"))
+import run  # noqa: E402
 
-jax.config.update("jax_compilation_cache_dir",
-                  os.environ.get("JAX_COMPILATION_CACHE_DIR",
-                                 os.path.join(os.path.dirname(__file__), "..", ".jax_cache")))
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+run.use_compilation_cache()
