@@ -20,9 +20,10 @@ def reference_model(env: MazeEnv) -> mujoco.MjModel:
 
 
 def random_inputs(env: MazeEnv, key: jax.Array, n: int, steps: int):
-  """`n` start states drawn by `env.reset` and uniform random action sequences."""
+  """`n` start states drawn by `env.reset_lazy` (`env.reset`'s qpos, qvel, obs and info without
+  its `mjx.forward`, which compiles as long as a step does) and uniform random action sequences."""
   k_reset, k_act = jax.random.split(key)
-  states = jax.jit(jax.vmap(env.reset))(jax.random.split(k_reset, n))  # eager: minutes
+  states = jax.jit(jax.vmap(env.reset_lazy))(jax.random.split(k_reset, n))  # eager: minutes
   actions = jax.random.uniform(k_act, (n, steps, env.action_size),
                                minval=env.action_low, maxval=env.action_high)
   return states, actions

@@ -12,11 +12,16 @@ STEPS = 50  # every rollout below has this length, so each env compiles one roll
 
 
 class Sim:
-  """An env with its jitted reset, place and fixed-length rollout, compiled once per test module."""
+  """An env with its jitted reset, place and fixed-length rollout, compiled once per test module.
+
+  `reset` is `env.reset_lazy`, the trainer's reset: `env.reset` adds an `mjx.forward` that
+  compiles as long as a whole step does, and whose derived fields `step` recomputes anyway
+  (`test_reset_is_reset_lazy_plus_forward` checks that the two give the same trajectory). For
+  the same reason `place` only moves the robot."""
 
   def __init__(self, name, **overrides):
     self.env = env = envs.make(name, **overrides)
-    self.reset = jax.jit(env.reset)
+    self.reset = jax.jit(env.reset_lazy)
 
     def rollout(state, action, xfrc):
       state = state.replace(data=state.data.replace(xfrc_applied=xfrc))
@@ -26,10 +31,6 @@ class Sim:
       return jax.lax.scan(body, state, None, length=STEPS)
     self._rollout = jax.jit(rollout)
 
-    def place(state, qpos):
-      return state.replace(data=envs.env.mjx.forward(env.mjx_model, state.data.replace(qpos=qpos)))
-    self._place = jax.jit(place)
-
   def run(self, state, action=None, force=None):
     """STEPS control steps with a fixed action and fixed external forces {body: (fx, fy, fz)}."""
     xfrc = np.zeros((self.env.mj_model.nbody, 6), np.float32)
@@ -38,12 +39,10 @@ class Sim:
     action = jnp.zeros(self.env.action_size) if action is None else action
     return self._rollout(state, action, jnp.asarray(xfrc))
 
-  def place(self, state, xyz, block_qpos=None):
-    """Moves the robot (and the block's slide joints) and recomputes the derived quantities."""
+  def place(self, state, xyz):
+    """Moves the robot; the next step computes the derived quantities."""
     qpos = state.data.qpos.at[: len(xyz)].set(jnp.asarray(xyz))
-    if block_qpos is not None:
-      qpos = qpos.at[-len(block_qpos):].set(jnp.asarray(block_qpos))
-    return self._place(state, qpos)
+    return state.replace(data=state.data.replace(qpos=qpos))
 
 
 _SIMS = {}
@@ -102,6 +101,25 @@ def test_start_and_observation_layout():
   assert int(state.info["step"]) == STEPS
 
 
+@pytest.mark.parametrize("name", ["pointmaze", "antpush"])
+def test_reset_is_reset_lazy_plus_forward(name):
+  """`reset` is `reset_lazy` (the trainer's and these tests' reset) plus `mjx.forward`: the same
+  state vectors, obs and info, and the same trajectory, since `step` recomputes every field
+  `forward` writes. Push: the block tasks step with their own solver and contacts."""
+  s = sim(name)
+  full, lazy = jax.jit(s.env.reset)(KEY), s.reset(KEY)
+  assert float(jnp.abs(full.data.xpos).max()) > 0 and float(jnp.abs(lazy.data.xpos).max()) == 0
+  for a, b in [(full.obs, lazy.obs), (full.data.qpos, lazy.data.qpos),
+               (full.data.qvel, lazy.data.qvel), *zip(full.info.values(), lazy.info.values())]:
+    np.testing.assert_array_equal(a, b)
+  action = jax.random.uniform(KEY, (s.env.action_size,), minval=s.env.action_low,
+                              maxval=s.env.action_high)
+  (f_end, f_pos), (l_end, l_pos) = s.run(full, action), s.run(lazy, action)
+  np.testing.assert_array_equal(f_pos, l_pos)
+  np.testing.assert_array_equal(f_end.data.qpos, l_end.data.qpos)
+  np.testing.assert_array_equal(f_end.data.qvel, l_end.data.qvel)
+
+
 def test_fall_starts_on_the_platform():
   state = sim("antfall").reset(KEY)
   assert abs(float(state.data.qpos[2]) - 4.75) <= 0.1
@@ -153,8 +171,8 @@ def test_eval_mode_and_multi_goals():
 def test_actions_are_clipped_to_the_control_range():
   s = sim("antmaze")
   state = s.reset(KEY)
-  a, _ = s.run(state, action=jnp.full(8, 300.0))
-  b, _ = s.run(state, action=jnp.full(8, 30.0))
+  a, _ = s.run(state, action=jnp.full(8, 300.0, jnp.float32))  # strong-typed: no recompile
+  b, _ = s.run(state, action=jnp.full(8, 30.0, jnp.float32))
   np.testing.assert_array_equal(a.data.ctrl, jnp.full(8, 30.0))
   np.testing.assert_allclose(a.data.qpos, b.data.qpos)
 

@@ -2,7 +2,7 @@
 
 * The exact-line-search Newton solver must land where MJX's solver lands when MJX is given
   MuJoCo C's budget (100 Newton steps, 50 line-search steps), on states from random-action
-  rollouts. Measured: 4e-5 relative, the f32 noise of the two; MJX at the block tasks' old
+  rollouts (run in MuJoCo C on the env's own model). Measured: 4e-5 relative, the f32 noise of the two; MJX at the block tasks' old
   6 steps is off by 6e-2 on the same states, so 1e-3 separates converged from not.
 * The closed-form contacts must give the exact depth and normal of every penetrating pair, on
   random ant poses and block positions across the maze: sphere and capsule against a dense
@@ -10,6 +10,8 @@
   a contact in a stiff (solimp 0.995) simulation is millimetres deep, and past the capsule
   radius (0.08) the deepest point is no longer unique. The tolerances are f32 rounding.
 """
+
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -22,33 +24,42 @@ from mujoco.mjx._src import solver as mjx_solver
 import envs
 from envs import collision, solver
 from envs.maze import build_xml
+from envs.reference import random_inputs
 
 
-def _rollout_states(env, n, steps, key):
-  states = jax.vmap(env.reset)(jax.random.split(key, n))
-  def body(s, k):
-    a = jax.random.uniform(k, (n, env.action_size), minval=env.action_low, maxval=env.action_high)
-    return jax.vmap(env.step)(s, a), None
-  return jax.lax.scan(body, states, jax.random.split(jax.random.fold_in(key, 1), steps))[0].data
-
-
-def _solver_inputs(task, key):
-  """The env, its mjx model and 64 rollout states with everything the solver reads computed."""
+@functools.lru_cache(maxsize=None)
+def _solver_inputs(task):
+  """The env, its mjx model and 64 states with everything the solver reads computed. The states
+  end random-action rollouts of 30 control steps from `env.reset_lazy`'s starts, run in MuJoCo C
+  on the env's own model: states like those MJX's step visits, without compiling an MJX rollout
+  (two minutes here). Cached: both Push tests use the same states."""
   env = envs.make(task)
-  m = env.mjx_model
-  data = jax.jit(lambda k: _rollout_states(env, 64, 30, k))(key)
+  m, mj = env.mjx_model, env.mj_model
+  starts, actions = random_inputs(env, jax.random.PRNGKey(3), 64, 30)
+  qpos0, qvel0 = np.asarray(starts.data.qpos), np.asarray(starts.data.qvel)
+  data = mujoco.MjData(mj)
+  qpos, qvel, ctrl = [], [], []
+  for i, acts in enumerate(np.asarray(actions, np.float64)):
+    mujoco.mj_resetData(mj, data)
+    data.qpos[:], data.qvel[:] = qpos0[i], qvel0[i]
+    for a in acts:
+      data.ctrl[:] = a
+      mujoco.mj_step(mj, data, nstep=env.frame_skip)
+    qpos.append(data.qpos.copy()), qvel.append(data.qvel.copy()), ctrl.append(data.ctrl.copy())
+  state = jax.vmap(lambda q, v, c: env._data0.replace(qpos=q, qvel=v, ctrl=c))(
+      *(jnp.asarray(np.array(x), jnp.float32) for x in (qpos, qvel, ctrl)))
 
   def smooth_terms(d):
     with collision.patched():
       d = forward.fwd_position(m, d)
     return forward.fwd_acceleration(m, forward.fwd_actuation(m, forward.fwd_velocity(m, d)))
 
-  return env, m, jax.jit(jax.vmap(smooth_terms))(data)
+  return env, m, jax.jit(jax.vmap(smooth_terms))(state)
 
 
 @pytest.mark.parametrize("task", ["antpush", "antfall"])
 def test_exact_newton_matches_converged_mjx_solver(task):
-  env, m, d = _solver_inputs(task, jax.random.PRNGKey(3))
+  env, m, d = _solver_inputs(task)
   ours = jax.jit(jax.vmap(lambda d: solver.newton_solve(m, d, env.config.physics.iterations)))(d)
   m_full = m.tree_replace({"opt.iterations": 100, "opt.ls_iterations": 50})
   full = jax.jit(jax.vmap(lambda d: mjx_solver.solve(m_full, d)))(d)
@@ -68,7 +79,7 @@ def test_batched_newton_finishes_the_slow_envs_alone_with_the_same_steps(task):
   takes when the whole batch runs to the end (compact=1) or when it is solved alone (lax.map),
   and land on the same qacc. The states must leave a few slow envs, so that the small
   batch ran."""
-  env, m, d = _solver_inputs(task, jax.random.PRNGKey(4))
+  env, m, d = _solver_inputs(task)
   cap = env.config.physics.iterations
   run = lambda compact: jax.vmap(lambda d: solver._newton(solver._problem(m, d), cap, compact))
   whole, compacted = jax.jit(run(1))(d), jax.jit(run(8))(d)
