@@ -53,7 +53,7 @@ def _driver(env):
       i = jnp.where((jnp.linalg.norm(wps[i] - xy) < 1.0) & (i < MAX_WAYPOINTS - 1), i + 1, i)
       s = env.step(s, jnp.clip(2.0 * (wps[i] - xy), -1.0, 1.0))
       return (s, i), None
-    s0 = env.reset(jax.random.PRNGKey(0), goal)
+    s0 = env.reset_lazy(jax.random.PRNGKey(0), goal)  # env.reset's qpos, obs and info
     return jax.lax.scan(body, (s0, 0), None, length=EPISODE)[0][0]
   jitted = jax.jit(drive)
 
@@ -68,8 +68,9 @@ def test_layout_builds_resets_in_its_start_cell_and_every_goal_is_reachable(name
   env = envs.make(name, episode_length=EPISODE)
   task = env.task
   assert task.robot == "point" and len(task.eval_goals) == 3
-  states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(1), 64))
-  xy = np.asarray(jax.vmap(env.position)(states))[:, :2]
+  # reset_lazy: env.reset's qpos and goals without its mjx.forward (test_envs.py checks that)
+  states = jax.jit(jax.vmap(env.reset_lazy))(jax.random.split(jax.random.PRNGKey(1), 64))
+  xy = np.asarray(states.data.qpos[:, :2])
   assert (np.abs(xy) < CELL / 2 - 1).all()  # inside the start cell, centred at (0, 0)
   goals = np.asarray(states.info["goal"])
   assert (goals >= np.array(task.train_goal_low)).all() and (goals <= task.train_goal_high).all()
