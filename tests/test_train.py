@@ -1,4 +1,5 @@
-"""The jitted trainer: flat TD3 and HIRO learning, vmap over seeds, sharding, validation."""
+"""The jitted trainer: flat TD3 learning, vmap over seeds, sharding, validation. (HIRO's learning
+test is tests/test_schedules.py's.)"""
 
 import os
 import subprocess
@@ -18,12 +19,6 @@ from hirl_jax.buffer import buffer_sample
 from hirl_jax.train import Hyper, TrainConfig, config_for_algo, make_train, stack_hypers
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-# Point maze at a CI budget: 100-step episodes (the point crosses the maze in ~50), 4 envs per
-# seed, half the paper's updates per env step, 128-128 networks, action noise scaled to [-1, 1].
-POINT_CFG = dict(num_envs=4, eval_episodes=10, hidden_lo=(128, 128), hidden_hi=(128, 128),
-                 update_ratio=0.5)
-POINT_HYPER = Hyper(lo=TD3Hyper(explore_noise=0.2))
 
 
 def point_env():
@@ -45,23 +40,6 @@ def test_td3_learns_pendulum():
   # its known level in the best of the last 3 evaluations, and no collapse on average (TD3's
   # evaluations dip now and then: one seed's sequence was -357, -134, -415, -122)
   assert ret[-3:].max() > -200 and ret[-3:].mean() > -300, ret
-
-
-def test_hiro_learns_pointmaze():
-  """HIRO on the point U-maze: success >= 0.8 on the (16, 16) eval goal, around the first
-  corner, in at least 3 of the last 5 evaluations of a 48k-step run. In a 4-seed run of 60k
-  steps every seed got there by 36k; one dipped to 0 for one evaluation (TD3's usual
-  instability), hence 3 of 5. (Eval goal (0, 16), behind the U's wall, is not learned at this
-  budget.)"""
-  env = point_env()
-  cfg = TrainConfig(total_steps=48_000, eval_every=4_000, **POINT_CFG)
-  _, m = jax.jit(make_train(env, cfg).train)(jax.random.PRNGKey(0), POINT_HYPER)
-  succ = np.asarray(m["success"])  # (blocks, goals)
-  g = env.eval_goal_names.index("16,16")
-  assert succ[0, g] == 0.0, succ[:, g]  # random subgoals do not get there
-  assert (succ[-5:, g] >= 0.8).sum() >= 3, succ[:, g]
-  for k in ("lo_critic", "lo_actor", "hi_critic", "hi_actor"):
-    assert np.isfinite(np.asarray(m[k])).all()
 
 
 def _tiny(algo="hiro", total_steps=1_600):
