@@ -103,9 +103,13 @@ class BraxMazeEnv(Env):
     s = (self.env.reset_lazy if lazy else self.env.reset)(rng, goal)
     return self._wrap(s, ever=None)
 
-  def step(self, state: State, action: jax.Array) -> State:
+  def control(self, action: jax.Array) -> jax.Array:
+    """The task's action (its control range) for an adapter action in [-1, 1]."""
     lo, hi = self.env.action_low, self.env.action_high
-    ctrl = lo + (jnp.clip(action, -1.0, 1.0) + 1.0) * 0.5 * (hi - lo)
+    return lo + (jnp.clip(action, -1.0, 1.0) + 1.0) * 0.5 * (hi - lo)
+
+  def step(self, state: State, action: jax.Array) -> State:
+    ctrl = self.control(action)
     inner = TaskState(data=state.pipeline_state, obs=state.obs[: self.env.observation_size],
                       reward=state.reward, done=state.done > 0, metrics={},
                       info={k: state.info[k] for k in _TASK_INFO})

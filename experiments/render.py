@@ -35,7 +35,7 @@ def main(argv):
     print(f"render.py: {e}", file=sys.stderr)
     return 2
   env = policy.env
-  hier = policy.trainer.cfg.hierarchical
+  hier = policy.hierarchical
 
   @jax.jit
   def step(es, carry):

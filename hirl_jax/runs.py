@@ -7,6 +7,9 @@ trained policy.
 
 For a hierarchy, `act` picks a subgoal with the high level every c steps and returns the low
 level's action; `carry` holds the subgoal between calls (start each episode from `init()`).
+A brax run's folder (algo=brax_sac, brax_ppo) loads the same way, through brax's own
+checkpoint loader: `act` is brax's deterministic policy on the task's obs and goal, with its
+[-1, 1] action scaled to the control range as `envs.to_brax` does.
 """
 
 from __future__ import annotations
@@ -80,8 +83,8 @@ def load_state(out: str, step: int | None = None):
   import orbax.checkpoint as ocp
   c = read_config(out)
   if str(c["algo"]).startswith("brax_"):
-    raise ValueError(f"{out!r}: algo={c['algo']} is brax's; its checkpoints are brax's "
-                     f"(brax.training.checkpoint.load_policy on {out}/checkpoints/seed_<i>)")
+    raise ValueError(f"{out!r}: algo={c['algo']} is brax's; its checkpoints hold brax's "
+                     f"parameters, not a TrainState (hirl_jax.load_policy loads its policy)")
   env, trainer, hyper, _ = build_from_config(c)
   ckpt = os.path.abspath(os.path.join(out, "checkpoints"))
   step = latest_checkpoint(ckpt) if step is None else step
@@ -98,7 +101,8 @@ def load_state(out: str, step: int | None = None):
 class Policy:
   """A trained policy: `act(carry, obs, goal) -> (action, carry)`, jitted, one env; `init()`
   is the carry at an episode's start. `env` is the run's task; `trainer` and `state` (this
-  seed's TrainState) are there for anything more."""
+  seed's TrainState) are there for anything more (a brax run: no trainer, and brax's
+  parameters as the state)."""
 
   act: Callable
   init: Callable
@@ -108,10 +112,18 @@ class Policy:
   seed: int
   checkpoint: int
 
+  @property
+  def hierarchical(self) -> bool:
+    """Whether `act` picks subgoals (`carry.subgoal`); a flat or brax policy does not."""
+    return self.trainer is not None and self.trainer.cfg.hierarchical
+
 
 def load_policy(out: str, seed: int = 0, step: int | None = None) -> Policy:
   """The noise-free policy of seed `seed` at a run folder's checkpoint `step` (None: the
   last); see the module docstring."""
+  c = read_config(out)
+  if str(c["algo"]).startswith("brax_"):
+    return _load_brax_policy(out, c, seed, step)
   env, trainer, state, step = load_state(out, step)
   seeds = jax.tree.leaves(state)[0].shape[0]
   if not 0 <= seed < seeds:
@@ -122,3 +134,53 @@ def load_policy(out: str, seed: int = 0, step: int | None = None) -> Policy:
   act = functools.partial(jax.jit(trainer.policy_step), st)
   return Policy(act=act, init=trainer.policy_init, env=env, trainer=trainer, state=st,
                 seed=seed, checkpoint=step)
+
+
+def brax_checkpoints(folder: str, algo: str) -> list[int]:
+  """The env steps of the complete checkpoints of brax's `algo` (brax_sac, brax_ppo) in
+  `folder`: brax names each folder by its step and writes its network config last."""
+  if not os.path.isdir(folder):
+    return []
+  config = f"{algo.removeprefix('brax_')}_network_config.json"
+  return sorted(int(d) for d in os.listdir(folder)
+                if d.isdigit() and os.path.exists(os.path.join(folder, d, config)))
+
+
+def _load_brax_policy(out: str, c: dict, seed: int, step: int | None) -> Policy:
+  import envs
+  from hirl_jax.train import PolicyCarry
+  if not 0 <= seed < c["seeds"]:
+    raise ValueError(f"seed={seed}: the run in {out!r} has seeds 0..{c['seeds'] - 1}")
+  folder = os.path.join(out, "checkpoints", f"seed_{seed}")
+  steps = brax_checkpoints(folder, c["algo"])
+  if not steps or (step is not None and step not in steps):
+    raise ValueError(f"{folder!r} holds no complete brax checkpoint"
+                     + (f" at step {step} (it has {steps})" if steps and step is not None else ""))
+  step = steps[-1] if step is None else step
+  if c["algo"] == "brax_sac":
+    from brax.training.agents.sac import checkpoint as brax_checkpoint
+  else:
+    from brax.training.agents.ppo import checkpoint as brax_checkpoint
+  from unittest import mock
+
+  from brax.training import networks
+  path = os.path.join(folder, f"{step:012d}")
+  params = brax_checkpoint.load(path)
+  # brax 0.14.2 saves an unset kernel init (PPO's mean_kernel_init_fn=None) as null and then
+  # looks null up among its initializers when loading: map it back to None, the default
+  with mock.patch.dict(networks.KERNEL_INITIALIZER, {None: None}):
+    inference = brax_checkpoint.load_policy(path, deterministic=True)
+  env = envs.make(c["env"], **dict(c.get("env_overrides") or {}))
+  adapter = envs.to_brax(env)
+
+  @jax.jit
+  def act(carry: PolicyCarry, obs: jax.Array, goal: jax.Array):
+    a, _ = inference(jnp.concatenate([obs, goal], axis=-1), jax.random.PRNGKey(0))
+    return adapter.control(a), carry.replace(t=carry.t + 1)
+
+  def init() -> PolicyCarry:
+    return PolicyCarry(t=jnp.zeros((), jnp.int32), subgoal=jnp.zeros((0,), jnp.float32),
+                       prev_obs=jnp.zeros((env.observation_size,), jnp.float32))
+
+  return Policy(act=act, init=init, env=env, trainer=None, state=params, seed=seed,
+                checkpoint=step)

@@ -173,3 +173,64 @@ def test_tensorboard_log_reads_back_the_rows(tmp_path):
     assert tb["train/lo_critic"] == [(1, pytest.approx(1 / 7)), (2, pytest.approx(2 / 7))]
     assert tb["eval/b_1/return"] == [(1, -3.0), (2, -6.0)]
   assert "train/seconds" in tb and len(tb["train/seconds"]) == 2
+
+
+@pytest.mark.parametrize("algo", ["brax_sac", "brax_ppo"])
+def test_load_policy_acts_as_brax_policy_on_the_adapter(algo, tmp_path):
+  """`hirl_jax.load_policy` on a brax run folder: the last complete checkpoint of the seed's
+  folder, saved as brax's train saves it (the agent's checkpoint.save with its
+  network_config), acts as brax's own deterministic policy does through `envs.to_brax`. The
+  parameters are a fresh init with a normalizer fitted to non-trivial obs, so a wrong obs
+  layout or scaling shows. (The adapter's `control`, which both use, is checked against the
+  task's own step above.)"""
+  from brax.training.acme import running_statistics, specs
+  from brax.training.agents.ppo import checkpoint as ppo_checkpoint
+  from brax.training.agents.ppo import networks as ppo_networks
+  from brax.training.agents.sac import checkpoint as sac_checkpoint
+  from brax.training.agents.sac import networks as sac_networks
+
+  from hirl_jax import load_policy
+
+  env = envs.make("pointmaze", episode_length=100)
+  b = envs.to_brax(env)
+  nets_mod, checkpoint = ((sac_networks, sac_checkpoint) if algo == "brax_sac"
+                          else (ppo_networks, ppo_checkpoint))
+  factory = (sac_networks.make_sac_networks if algo == "brax_sac"
+             else ppo_networks.make_ppo_networks)
+  nets = factory(b.observation_size, b.action_size,
+                 preprocess_observations_fn=running_statistics.normalize)
+  k = jax.random.split(jax.random.PRNGKey(5), 4)
+  norm = running_statistics.init_state(specs.Array((b.observation_size,), jnp.float32))
+  obs = 3.0 + 5.0 * jax.random.normal(k[0], (64, b.observation_size))
+  norm = running_statistics.update(norm, obs)
+  policy_params = nets.policy_network.init(k[1])
+  params = ((norm, policy_params) if algo == "brax_sac"
+            else (norm, policy_params, nets.value_network.init(k[2])))
+  config = checkpoint.network_config(observation_size=b.observation_size,
+                                     action_size=b.action_size, normalize_observations=True,
+                                     network_factory=factory)
+  out = tmp_path / "run"
+  (out / "checkpoints").mkdir(parents=True)
+  (out / "config.yaml").write_text(
+      f"algo: {algo}\nenv: pointmaze\nenv_overrides: {{episode_length: 100}}\nseeds: 2\n")
+  for seed, step in ((0, 2000), (0, 4000), (1, 2000)):
+    checkpoint.save(str(out / "checkpoints" / f"seed_{seed}"), step,
+                    params if step == 4000 else jax.tree.map(jnp.zeros_like, params), config)
+  os.makedirs(out / "checkpoints" / "seed_0" / f"{6000:012d}")  # a save cut short: skipped
+
+  policy = load_policy(str(out), seed=0)
+  assert policy.checkpoint == 4000 and not policy.hierarchical
+  brax_act = nets_mod.make_inference_fn(nets)(params, deterministic=True)
+  obs = obs[:8, : env.observation_size]
+  goals = jax.random.uniform(k[3], (8, env.goal_size), minval=-4.0, maxval=20.0)
+  carry = policy.init()
+  for o, g in zip(obs, goals):
+    action, carry = policy.act(carry, o, g)
+    want = b.control(brax_act(jnp.concatenate([o, g]), k[0])[0])
+    np.testing.assert_allclose(action, want, rtol=1e-6, atol=1e-6)
+  assert int(carry.t) == 8 and float(jnp.abs(jnp.diff(jax.vmap(
+      lambda o, g: policy.act(policy.init(), o, g)[0])(obs, goals), axis=0)).min()) > 1e-4
+  with pytest.raises(ValueError, match="seed=2"):
+    load_policy(str(out), seed=2)
+  with pytest.raises(ValueError, match="no complete brax checkpoint at step 6000"):
+    load_policy(str(out), seed=0, step=6000)
