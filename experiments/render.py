@@ -42,7 +42,8 @@ def main(argv):
     action, carry = policy.act(carry, es.obs, es.info["goal"])
     return env.step(es, action), carry
 
-  es = jax.jit(env.reset)(jax.random.PRNGKey(a.seed), env.eval_goals[a.goal])
+  # reset_lazy: reset's start and goal without its mjx.forward (the frames need only qpos)
+  es = jax.jit(env.reset_lazy)(jax.random.PRNGKey(a.seed), env.eval_goals[a.goal])
   carry = policy.init()
   frames = []
   z = env.task.floor_z + 0.5
