@@ -312,6 +312,22 @@ def main_brax(cfg, blocks, out, t_start) -> int:
   return 0
 
 
+_PROGRAMS: dict = {}  # (env, env overrides, TrainConfig) -> (trainer, jitted init, jitted block)
+
+
+def _programs(cfg, trainer):
+  """`trainer` with its jitted, seed-vmapped `init` and `block`, one set per trainer config in
+  this process: a second run of a config in the same process (tests, a notebook's sweep) reuses
+  the traced programs instead of tracing them again (~10 s for a tiny point-maze block)."""
+  import jax
+  from omegaconf import OmegaConf
+  key = (cfg.env, repr(OmegaConf.to_container(cfg.env_overrides)), trainer.cfg)
+  if key not in _PROGRAMS:
+    _PROGRAMS[key] = (trainer, jax.jit(jax.vmap(trainer.init, in_axes=(0, None))),
+                      jax.jit(jax.vmap(trainer.block, in_axes=(0, None)), donate_argnums=0))
+  return _PROGRAMS[key]
+
+
 def main(argv: list[str]) -> int:
   t_start = time.perf_counter()  # the `seconds` column counts from here: compile included
   try:
@@ -334,8 +350,7 @@ def main(argv: list[str]) -> int:
 
   seeds = cfg.seeds
   keys = jax.random.split(jax.random.PRNGKey(cfg.seed), seeds)
-  init = jax.jit(jax.vmap(trainer.init, in_axes=(0, None)))
-  block = jax.jit(jax.vmap(trainer.block, in_axes=(0, None)), donate_argnums=0)
+  trainer, init, block = _programs(cfg, trainer)
   ckpt_dir = os.path.abspath(os.path.join(out, "checkpoints"))
   manager = ocp.CheckpointManager(
       ckpt_dir, options=ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints))

@@ -340,9 +340,11 @@ def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tiny_run, tmp_path)
 def test_nonfinite_params_stop_the_run_and_keep_the_last_good_checkpoint(tmp_path, capsys):
   """An infinite learning rate makes the params non-finite in the first block with updates
   (block 2: block 1 is all warm-up). The run stops there with a message naming the seed and
-  the step, exit code 3; checkpoint 1 stays, and no checkpoint of the bad block is written."""
+  the step, exit code 3; checkpoint 1 stays, and no checkpoint of the bad block is written
+  (without the stop, the run's last block would write checkpoint 2). The tiny run's config but
+  for the learning rate, a traced argument: the same programs."""
   out = tmp_path / "nan"
-  args = TINY + ["algo=hiro", "steps=2400", "hyper.lo.critic_lr=inf", f"out={out}"]
+  args = TINY + ["algo=hiro", "hyper.lo.critic_lr=inf", f"out={out}"]
   assert run.main(args) == 3
   err = capsys.readouterr().err
   assert "seed 0" in err and "1600" in err and "last good checkpoint is step 800" in err
