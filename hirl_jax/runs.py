@@ -125,15 +125,18 @@ def load_policy(out: str, seed: int = 0, step: int | None = None) -> Policy:
   if str(c["algo"]).startswith("brax_"):
     return _load_brax_policy(out, c, seed, step)
   env, trainer, state, step = load_state(out, step)
-  seeds = jax.tree.leaves(state)[0].shape[0]
-  if not 0 <= seed < seeds:
-    raise ValueError(f"seed={seed}: the run in {out!r} has seeds 0..{seeds - 1}")
+  _check_seed(out, seed, jax.tree.leaves(state)[0].shape[0])
   st = jax.tree.map(lambda x: x[seed], state)
   # the parameters are an argument, not constants baked into the program: every seed and
   # checkpoint of a config shares one compiled `act`
   act = functools.partial(jax.jit(trainer.policy_step), st)
   return Policy(act=act, init=trainer.policy_init, env=env, trainer=trainer, state=st,
                 seed=seed, checkpoint=step)
+
+
+def _check_seed(out: str, seed: int, seeds: int) -> None:
+  if not 0 <= seed < seeds:
+    raise ValueError(f"seed={seed}: the run in {out!r} has seeds 0..{seeds - 1}")
 
 
 def brax_checkpoints(folder: str, algo: str) -> list[int]:
@@ -149,27 +152,33 @@ def brax_checkpoints(folder: str, algo: str) -> list[int]:
 def _load_brax_policy(out: str, c: dict, seed: int, step: int | None) -> Policy:
   import envs
   from hirl_jax.train import PolicyCarry
-  if not 0 <= seed < c["seeds"]:
-    raise ValueError(f"seed={seed}: the run in {out!r} has seeds 0..{c['seeds'] - 1}")
+  _check_seed(out, seed, c["seeds"])
   folder = os.path.join(out, "checkpoints", f"seed_{seed}")
   steps = brax_checkpoints(folder, c["algo"])
   if not steps or (step is not None and step not in steps):
     raise ValueError(f"{folder!r} holds no complete brax checkpoint"
                      + (f" at step {step} (it has {steps})" if steps and step is not None else ""))
   step = steps[-1] if step is None else step
-  if c["algo"] == "brax_sac":
-    from brax.training.agents.sac import checkpoint as brax_checkpoint
-  else:
-    from brax.training.agents.ppo import checkpoint as brax_checkpoint
   from unittest import mock
 
-  from brax.training import networks
+  from brax.training import checkpoint, networks
+  if c["algo"] == "brax_sac":
+    from brax.training.agents.sac import checkpoint as agent_checkpoint
+    from brax.training.agents.sac import networks as agent_networks
+    factory = agent_networks.make_sac_networks
+  else:
+    from brax.training.agents.ppo import checkpoint as agent_checkpoint
+    from brax.training.agents.ppo import networks as agent_networks
+    factory = agent_networks.make_ppo_networks
+  # what brax's agent load_policy does, with the parameters loaded once and kept. brax 0.14.2
+  # saves an unset kernel init (PPO's mean_kernel_init_fn=None) as null and then looks null up
+  # among its initializers when loading: map it back to None, the default.
   path = os.path.join(folder, f"{step:012d}")
-  params = brax_checkpoint.load(path)
-  # brax 0.14.2 saves an unset kernel init (PPO's mean_kernel_init_fn=None) as null and then
-  # looks null up among its initializers when loading: map it back to None, the default
   with mock.patch.dict(networks.KERNEL_INITIALIZER, {None: None}):
-    inference = brax_checkpoint.load_policy(path, deterministic=True)
+    config = agent_checkpoint.load_config(path)
+  params = agent_checkpoint.load(path)
+  nets = checkpoint.get_network(config, factory)
+  inference = agent_networks.make_inference_fn(nets)(params, deterministic=True)
   env = envs.make(c["env"], **dict(c.get("env_overrides") or {}))
   adapter = envs.to_brax(env)
 
