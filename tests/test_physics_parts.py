@@ -2,8 +2,10 @@
 
 * The exact-line-search Newton solver must land where MJX's solver lands when MJX is given
   MuJoCo C's budget (100 Newton steps, 50 line-search steps), on states from random-action
-  rollouts (run in MuJoCo C on the env's own model). Measured: 4e-5 relative, the f32 noise of the two; MJX at the block tasks' old
-  6 steps is off by 6e-2 on the same states, so 1e-3 separates converged from not.
+  rollouts (run in MuJoCo C on the env's own model). Measured on Push's `_solver_inputs`
+  (2026-12-16): `newton_solve` at the env's 16 steps 1.4e-6 relative, the f32 noise of the
+  two; at 1, 2, 3 steps 0.88, 0.36, 0.049, so 1e-3 separates converged from not. (MJX's own solver at 6 steps is exact on these states; an earlier docstring's
+  6e-2 for it no longer held on MJX-rollout states either: 1e-7.)
 * The closed-form contacts must give the exact depth and normal of every penetrating pair, on
   random ant poses and block positions across the maze: sphere and capsule against a dense
   float64 sampling of the segment, box-box and plane-box against MJX's. Checked up to 0.05 deep:
