@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import envs
+from doubles import FreePointMaze
 from hirl_jax import hac
 from hirl_jax.train import Hyper, config_for_algo, make_train
 
@@ -48,7 +48,7 @@ def test_future_index_stays_in_the_same_env_and_attempt():
 
 
 def _trainer(**kw):
-  env = envs.make("pointmaze", episode_length=100)
+  env = FreePointMaze(episode_length=100)  # the point maze's test double (tests/doubles.py)
   cfg = config_for_algo("hac", **{**dict(
       total_steps=1_600, eval_every=800, warmup_steps=400, eval_episodes=2, batch_size=64,
       buffer_size=2_000, hidden_lo=(32, 32), hidden_hi=(32, 32), num_envs=2,

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import envs
+from doubles import FreePointMaze
 from hirl_jax import hirl
 from hirl_jax.agent import TD3Hyper, TD3Nets, actor_step, td3_init
 from hirl_jax.train import Hyper, config_for_algo, make_train, stack_hypers
@@ -17,7 +17,7 @@ T_INIT, T_STUDENT = 10 * S, 5 * S
 
 
 def tiny(algo="hirl", **kw):
-  env = envs.make("pointmaze", episode_length=100)
+  env = FreePointMaze(episode_length=100)  # the point maze's test double (tests/doubles.py)
   cfg = config_for_algo(algo, **{**dict(
       total_steps=20 * S, eval_every=10 * S, warmup_steps=4 * S, eval_episodes=2, batch_size=32,
       buffer_size=2_000, hidden_lo=(32, 32), hidden_hi=(32, 32), num_envs=2, update_ratio=0.5,

@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import envs
+from doubles import FreePointMaze
 from envs.pendulum import Pendulum
 from hirl_jax import hiro
 from hirl_jax.agent import TD3Hyper
@@ -22,7 +22,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def point_env():
-  return envs.make("pointmaze", episode_length=100)
+  """The trainer's mechanics are tested on the point maze's test double (tests/doubles.py)."""
+  return FreePointMaze(episode_length=100)
 
 
 def test_td3_learns_pendulum():
@@ -121,7 +122,8 @@ def test_sharded_seeds_equal_unsharded(vmapped_tiny, tmp_path):
     print("SHARDED_OK")
   """ % (ROOT, str(tmp_path / "sharded.npz")))
   flags = os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2"
-  env = {**os.environ, "XLA_FLAGS": flags, "PYTHONPATH": ROOT}
+  env = {**os.environ, "XLA_FLAGS": flags,
+         "PYTHONPATH": os.pathsep.join([ROOT, os.path.join(ROOT, "tests")])}
   r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                      cwd=ROOT, timeout=900)
   assert "SHARDED_OK" in r.stdout, r.stdout[-3000:] + r.stderr[-3000:]

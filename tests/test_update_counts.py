@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import envs
+from doubles import FreePointMaze
 from hirl_jax.buffer import buffer_sample
 from hirl_jax.train import config_for_algo, make_train
 
@@ -43,7 +44,7 @@ def _expected(cfg, ratio):
 def test_update_counts_per_iteration_point_maze():
   """update_ratio 0.5 here; the ant test below runs 1.0."""
   ratio = 0.5
-  env = envs.make("pointmaze", episode_length=100)
+  env = FreePointMaze(episode_length=100)  # the point maze's test double (tests/doubles.py)
   cfg = config_for_algo("hiro", total_steps=800, eval_every=800, warmup_steps=80,
                         eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
                         hidden_hi=(32, 32), num_envs=2, update_ratio=ratio)
