@@ -29,8 +29,11 @@ def test_free_point_double_equals_mujoco_away_from_walls_and_not_at_them():
   double, real = FreePointMaze(), envs.make("pointmaze")
   st = double.reset_lazy(jax.random.PRNGKey(0))
   qpos, qvel = np.asarray(st.data.qpos), np.asarray(st.data.qvel)
-  rollout = jax.jit(lambda s, a: jax.lax.scan(
-      lambda s, a: (double.step(s, a), double.step(s, a).data.qpos[:2]), s, a)[1])
+  def one(s, a):
+    s = double.step(s, a)
+    return s, s.data.qpos[:2]
+
+  rollout = jax.jit(lambda s, a: jax.lax.scan(one, s, a)[1])
   # 6 control steps of moderate random forces towards +x, -y: it stays inside its start cell
   small = np.array(jax.random.uniform(jax.random.PRNGKey(1), (6, 2), minval=0.1, maxval=0.3))
   small[:, 1] *= -1
