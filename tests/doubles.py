@@ -6,12 +6,21 @@ pipeline is about half of a tiny trainer program's compile time (a tiny HiRL blo
 the point maze, 41 s on this double; docs/ci-profile.md, session 5). The
 tests that use this double check the trainer (vmap, sharding, phases, merges, update counts,
 relabeling, buffers, fault handling), not the physics: the physics is tested against MuJoCo C
-in test_faithful.py and test_envs.py, and the learning tests, the runner's tiny run and the ant
-smoke run train on the real MJX envs.
+in test_faithful.py and test_envs.py, and the learning tests (test_schedules.py runs the runner's
+own build of the real point maze) and the ant smoke run train on the real MJX envs.
+
+`free_point_maze()` makes `envs.make("pointmaze")` build the double, so that code which builds
+its env by name (experiments/run.py, hirl_jax.load_policy, rendering) runs on it; test_run.py's
+tiny run does. `python tests/doubles.py ARGS` is `python experiments/run.py ARGS` that way.
 """
+
+import contextlib
+import os
+import sys
 
 import jax.numpy as jnp
 
+import envs
 from envs import TASKS, MazeEnv, make_config
 
 
@@ -40,3 +49,27 @@ class FreePointMaze(MazeEnv):
     v1 = v + h * force / (self._mass + h * self._damping)  # (M + h D)^-1 M qacc, M diagonal
     return data.replace(qpos=data.qpos.at[:2].add(h * v1), qvel=data.qvel.at[:2].set(v1),
                         time=data.time + h)
+
+
+@contextlib.contextmanager
+def free_point_maze():
+  """Within it, `envs.make("pointmaze", **overrides)` is `FreePointMaze(**overrides)`; every
+  other name is `envs.make`'s own."""
+  real = envs.make
+
+  def make(name, **overrides):
+    return FreePointMaze(**overrides) if name == "pointmaze" else real(name, **overrides)
+
+  envs.make = make
+  try:
+    yield
+  finally:
+    envs.make = real
+
+
+if __name__ == "__main__":  # experiments/run.py's command line, on the double
+  sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                  "experiments"))
+  import run
+  with free_point_maze():
+    sys.exit(run.main(sys.argv[1:]))

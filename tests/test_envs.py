@@ -27,17 +27,19 @@ class Sim:
       state = state.replace(data=state.data.replace(xfrc_applied=xfrc))
       def body(s, _):
         s = env.step(s, action)
-        return s, env.position(s)
+        return s, (env.position(s), s.obs)
       return jax.lax.scan(body, state, None, length=STEPS)
     self._rollout = jax.jit(rollout)
 
-  def run(self, state, action=None, force=None):
-    """STEPS control steps with a fixed action and fixed external forces {body: (fx, fy, fz)}."""
+  def run(self, state, action=None, force=None, obs=False):
+    """STEPS control steps with a fixed action and fixed external forces {body: (fx, fy, fz)}:
+    the last state and the positions after each step (and the observations, with `obs`)."""
     xfrc = np.zeros((self.env.mj_model.nbody, 6), np.float32)
     for name, f in (force or {}).items():
       xfrc[self.env.mj_model.body(name).id, :3] = f
     action = jnp.zeros(self.env.action_size) if action is None else action
-    return self._rollout(state, action, jnp.asarray(xfrc))
+    last, (pos, observed) = self._rollout(state, action, jnp.asarray(xfrc))
+    return (last, pos, observed) if obs else (last, pos)
 
   def place(self, state, xyz):
     """Moves the robot; the next step computes the derived quantities."""
@@ -255,14 +257,14 @@ def test_fall_block_bridges_the_chasm():
 def test_vmap_matches_single_envs():
   """A vmapped step of 3 envs against each env stepped alone. The 3 starts are the module's
   compiled single reset, stacked (a vmapped reset would be one more ant program to compile; the
-  trainer's and test_faithful.py's vmapped resets run it)."""
+  trainer's and test_faithful.py's vmapped resets run it), and each env alone is the first
+  step of the module's compiled rollout (a single step would be one more)."""
   s = sim("antmaze")
   starts = [s.reset(k) for k in jax.random.split(KEY, 3)]
-  step = jax.jit(s.env.step)
   acts = jax.random.uniform(KEY, (3, 8), minval=-30, maxval=30)
   batch = jax.tree.map(lambda *x: jnp.stack(x), *starts)
   batched = jax.jit(jax.vmap(s.env.step))(batch, acts)
   for i in range(3):
-    one = step(starts[i], acts[i])
-    np.testing.assert_allclose(batched.obs[i], one.obs, rtol=1e-4, atol=1e-5)
+    one = s.run(starts[i], acts[i], obs=True)[2][0]
+    np.testing.assert_allclose(batched.obs[i], one, rtol=1e-4, atol=1e-5)
   assert not np.allclose(batched.obs[0], batched.obs[1])  # three different envs

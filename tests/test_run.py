@@ -1,4 +1,8 @@
-"""experiments/run.py end to end on a tiny point-maze run, and its input checks."""
+"""experiments/run.py end to end on a tiny point-maze run, and its input checks.
+
+The runner's mechanics (files, resume, SIGKILL, load_policy, compare, render) run on the point
+maze's test double (tests/doubles.py: the point mass without MJX, compiled in half the time);
+test_schedules.py trains the runner's own build of the real point maze."""
 
 import csv
 import json
@@ -12,6 +16,7 @@ import pytest
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                                 "experiments"))
 import compare  # noqa: E402
+from doubles import FreePointMaze, free_point_maze  # noqa: E402
 import render  # noqa: E402
 import results  # noqa: E402
 import run  # noqa: E402
@@ -29,8 +34,15 @@ def _without_seconds(path):
   return [row[:col] + row[col + 1:] for row in rows]
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _on_the_double():
+  with free_point_maze():
+    yield
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
+  assert isinstance(run.build(run.compose(TINY + ["algo=hiro"]))[0], FreePointMaze)
   out = tmp_path_factory.mktemp("runs") / "hiro"
   assert run.main(TINY + ["algo=hiro", f"out={out}"]) == 0
   return out
@@ -316,7 +328,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tiny_run, tmp_path)
 
   args = TINY + ["algo=hiro"]  # 2 evaluations, a checkpoint after each
   root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-  script = os.path.join(root, "experiments", "run.py")
+  script = os.path.join(root, "tests", "doubles.py")  # run.py's command line, on the double
   env = {**os.environ, "PYTHONPATH": root}
   cut = tmp_path / "cut"
   p = subprocess.Popen([sys.executable, script, *args, f"out={cut}"], env=env,
@@ -365,7 +377,7 @@ def test_load_policy_acts_as_the_trainer_and_reproduces_the_final_evaluation(tin
   from hirl_jax import hiro, load_policy
   policy = load_policy(str(tiny_run), seed=1)
   env, tr, st = policy.env, policy.trainer, policy.state
-  assert policy.checkpoint == 2 and tr.cfg.hierarchical
+  assert policy.checkpoint == 2 and tr.cfg.hierarchical and isinstance(env, FreePointMaze)
   # the restored parameters are the checkpoint's, not a fresh init
   fresh = jax.jit(tr.init)(jax.random.PRNGKey(0), st.hyper)
   assert not np.allclose(jax.tree.leaves(fresh.lo.actor)[0], jax.tree.leaves(st.lo.actor)[0])
@@ -389,7 +401,7 @@ def test_load_policy_acts_as_the_trainer_and_reproduces_the_final_evaluation(tin
       rtol=1e-5, atol=1e-5)
   # episodes from the eval goals: the final evaluation's success within 3 binomial SDs
   n_ep = 10
-  step, reset = jax.jit(env.step), jax.jit(env.reset)
+  step, reset = jax.jit(env.step), jax.jit(env.reset_lazy)  # the trainer's own reset
   rows = {r["goal"]: r["success"] for r in results.read_rows(str(tiny_run / "metrics.csv"))
           if r["seed"] == 1 and r["step"] == 1600}
   for gi, name in enumerate(env.eval_goal_names):
