@@ -8,7 +8,8 @@ experiments/configs/{env,algo,schedule}/*.yaml (schedule=paper, the default, is 
 the CPU schedule of docs/schedules.md),
 any other key is a path in experiments/configs/config.yaml. The run goes block by block (one
 block = `eval_every` env steps per seed, then an evaluation) through one compiled program, and
-rewrites these after every block, so a stopped run keeps what it had:
+rewrites these after every block (the plots at most once a minute, and at the end), so a
+stopped run keeps what it had:
 
   DIR/config.yaml           the resolved config
   DIR/metrics.csv           one row per (step, seed, eval goal): success, any-step success,
@@ -260,15 +261,34 @@ def prepare_out(cfg) -> str:
   return out
 
 
-def _write_results(cfg, out, rows, names, seeds) -> dict:
-  """metrics.csv, summary.json (over the first `seeds` seeds) and both plots."""
+PLOT_EVERY_S = 60.0  # during a run, plots are redrawn at most this often (a redraw: ~2 s)
+
+
+class _Plots:
+  """When to redraw the plots: at the run's end or stop, and otherwise when they are
+  PLOT_EVERY_S old (or the run is). metrics.csv and summary.json are written at every
+  evaluation, and compare.py draws the same plots from metrics.csv at any time."""
+
+  def __init__(self):
+    self.last = time.perf_counter()
+
+  def due(self, final: bool) -> bool:
+    if final or time.perf_counter() - self.last >= PLOT_EVERY_S:
+      self.last = time.perf_counter()
+      return True
+    return False
+
+
+def _write_results(cfg, out, rows, names, seeds, plots=True) -> dict:
+  """metrics.csv, summary.json (over the first `seeds` seeds) and, with `plots`, both plots."""
   import results
   results.write_csv(os.path.join(out, "metrics.csv"), rows)
   done = [r for r in rows if r["seed"] < seeds]  # brax's seeds run one after another
   summary = results.summarize(done, names, seeds)
   results.write_json(os.path.join(out, "summary.json"), summary)
-  results.plot_learning_curves([(cfg.algo, done)], os.path.join(out, "learning_curves.png"))
-  results.plot_best_final([(cfg.algo, summary)], os.path.join(out, "best_final.png"))
+  if plots:
+    results.plot_learning_curves([(cfg.algo, done)], os.path.join(out, "learning_curves.png"))
+    results.plot_best_final([(cfg.algo, summary)], os.path.join(out, "best_final.png"))
   return summary
 
 
@@ -292,7 +312,7 @@ def main_brax(cfg, blocks, out, t_start) -> int:
     f.write(_config_text(cfg))
   names = list(envs.TASKS[cfg.env].eval_goal_names)
   tb = results.TensorBoardLog(out, cfg.seeds) if "tensorboard" in loggers(cfg) else None
-  written = [0]
+  written, plots = [0], _Plots()
 
   def on_rows(rows, seeds_done):
     results.write_csv(os.path.join(out, "metrics.csv"), rows)
@@ -300,7 +320,7 @@ def main_brax(cfg, blocks, out, t_start) -> int:
       tb.write(rows[written[0]:])
     written[0] = len(rows)
     if seeds_done:
-      _write_results(cfg, out, rows, names, seeds_done)
+      _write_results(cfg, out, rows, names, seeds_done, plots.due(final=False))
     last = rows[-len(names):]
     print(f"{cfg.env}/{cfg.algo} seed {last[0]['seed']} step {last[0]['step']}: "
           + ", ".join(f"{r['goal']}={r['success']:.2f}" for r in last), flush=True)
@@ -379,6 +399,7 @@ def main(argv: list[str]) -> int:
   bar = tqdm(total=blocks * cfg.eval_every, initial=start * cfg.eval_every, unit="step",
              desc=f"{cfg.env}/{cfg.algo}", dynamic_ncols=True)
   t_loop, steps_start = time.perf_counter(), start * cfg.eval_every
+  plots = _Plots()
   for b in range(start, blocks):
     state, m = block(state, np.int32(b))
     m = jax.device_get(m)
@@ -394,11 +415,11 @@ def main(argv: list[str]) -> int:
                      "return": float(m["return"][s, gi]),
                      "final_distance": float(m["final_distance"][s, gi]),
                      **{k: float(v[s]) for k, v in losses.items()}})
-    _write_results(cfg, out, rows, names, seeds)
-    if tb is not None:
-      tb.write(rows[-seeds * len(names):])
     faulty = [s for s in range(seeds)
               if m["nonfinite_losses"][s] > 0 or m["nonfinite_params"][s] > 0]
+    _write_results(cfg, out, rows, names, seeds, plots.due(final=b + 1 == blocks or bool(faulty)))
+    if tb is not None:
+      tb.write(rows[-seeds * len(names):])
     if faulty:  # stop at this chunk boundary; this block's state is not checkpointed
       bar.close()
       manager.close()

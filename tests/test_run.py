@@ -70,6 +70,20 @@ def test_tiny_run_writes_every_file(tiny_run):
   assert sorted(os.listdir(out / "checkpoints")) == ["1", "2"]
 
 
+def test_plots_are_redrawn_at_the_end_and_at_most_every_plot_every_s(monkeypatch):
+  """The runner writes metrics.csv and summary.json after every block, the plots only when
+  they are PLOT_EVERY_S old (or the run is) and at the run's end or stop."""
+  clock = [100.0]
+  monkeypatch.setattr(run.time, "perf_counter", lambda: clock[0])
+  plots = run._Plots()
+  assert not plots.due(final=False)
+  clock[0] += run.PLOT_EVERY_S - 1
+  assert not plots.due(final=False)
+  clock[0] += 1
+  assert plots.due(final=False) and not plots.due(final=False)
+  assert plots.due(final=True)
+
+
 def test_seconds_and_first_success(tiny_run):
   """metrics.csv's `seconds` is the wall-clock of each evaluation since the run started,
   compile included (so > 0 at the first and increasing); summary.json's first_success holds, per
