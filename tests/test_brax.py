@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import envs
+from doubles import FreePointMaze, free_point_maze
 from envs import brax_bridge  # noqa: F401  (registers hirl_<task> with brax)
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
@@ -20,10 +21,18 @@ import run  # noqa: E402
 
 
 def test_adapter_gives_the_envs_obs_reward_and_done():
+  """The adapter (and brax's registry entry) against the env it wraps, stepped side by side.
+  The env is the point maze's test double (tests/doubles.py): the adapter passes the task's
+  state, reward and info through whatever the physics, and the double's step compiles in a
+  fraction of MJX's (the MJX envs' own steps are tested in test_envs.py and test_faithful.py)."""
   import brax.envs
-  env = envs.make("pointmaze", episode_length=5)
-  b = brax.envs.get_environment("hirl_pointmaze", episode_length=5)
+  with free_point_maze():  # the registry builds its env by name, as users' code does
+    env = envs.make("pointmaze", episode_length=5)
+    b = brax.envs.get_environment("hirl_pointmaze", episode_length=5)
+  assert isinstance(env, FreePointMaze) and isinstance(b.env, FreePointMaze)
   assert isinstance(b, brax.envs.Env) and b.observation_size == 5 + 2 and b.action_size == 2
+  assert sorted(brax_bridge.REGISTERED) == sorted("hirl_" + t for t in envs.TASKS)
+  assert brax.envs.get_environment("hirl_antfall").env.task is envs.TASKS["antfall"]
   lo, hi = env.action_low, env.action_high
   actions = jnp.asarray([[0.5, -1.0], [1.0, 0.2], [-0.3, 0.9], [0.0, 0.0], [1.0, 1.0]])
 
@@ -67,7 +76,7 @@ def test_adapter_gives_the_envs_obs_reward_and_done():
 
 
 def test_eval_goals_are_dealt_round_robin_and_scored_at_the_last_step():
-  b = envs.to_brax(envs.make("pointmaze", mode="eval", episode_length=3))
+  b = envs.to_brax(FreePointMaze(mode="eval", episode_length=3))  # the double: see above
   w = envs.brax_wrap(b, episode_length=3)
 
   @jax.jit
