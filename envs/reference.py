@@ -29,19 +29,25 @@ def random_inputs(env: MazeEnv, key: jax.Array, n: int, steps: int):
   return states, actions
 
 
+# tests/test_faithful.py's comparison: 64 starts of 100 control steps each (see its docstring)
+REF_N, REF_STEPS = 64, 100
+
 _ROLLOUTS: dict[int, tuple[MazeEnv, object]] = {}  # id(env) -> (env, its jitted rollout)
 
 
-def rollout_mjx(env: MazeEnv, states, actions) -> np.ndarray:
-  """Robot x, y, z after every control step: (n, steps, 3). One compiled rollout per env."""
+def rollout_mjx(env: MazeEnv, states, actions, obs: bool = False):
+  """Robot x, y, z after every control step: (n, steps, 3), and with `obs` also the
+  observations after every step, (n, steps, obs size). One compiled rollout per env, whichever
+  is asked for."""
   if id(env) not in _ROLLOUTS:
     def one(state, acts):
       def body(s, a):
         s = env.step(s, a)
-        return s, env.position(s)
+        return s, (env.position(s), s.obs)
       return jax.lax.scan(body, state, acts)[1]
     _ROLLOUTS[id(env)] = (env, jax.jit(jax.vmap(one)))
-  return np.asarray(_ROLLOUTS[id(env)][1](states, actions))
+  pos, observed = _ROLLOUTS[id(env)][1](states, actions)
+  return (np.asarray(pos), np.asarray(observed)) if obs else np.asarray(pos)
 
 
 def place(states, xy, vxy=None):
@@ -88,7 +94,7 @@ def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, actions
   return (out, counts) if touching else out
 
 
-def compare(name: str, key: jax.Array, n: int = 64, steps: int = 100, **overrides):
+def compare(name: str, key: jax.Array, n: int = REF_N, steps: int = REF_STEPS, **overrides):
   """Torso trajectories of `name` (MJX, with `overrides`) and of the reference, same inputs."""
   from envs import make
   env = make(name, **overrides)

@@ -1,5 +1,13 @@
-"""Shared test setup: the persistent compilation cache keeps reruns of the suite fast. It is the
-one experiments/run.py uses ($JAX_COMPILATION_CACHE_DIR, else the repository's .jax_cache)."""
+"""Shared test setup.
+
+- The persistent compilation cache keeps reruns of the suite fast. It is the one
+  experiments/run.py uses ($JAX_COMPILATION_CACHE_DIR, else the repository's .jax_cache).
+- `make test` runs pytest-xdist with `--dist loadfile`: each test file is one unit of work, so
+  its module-scoped fixtures and compiled programs are made once, in one worker. Here that
+  scheduler also keeps the files of each of GROUPS together, in one worker, so that they share
+  compiled programs across files (tests/shared_envs.py). (xdist's own `--dist loadgroup` marks
+  do not group with the pinned pytest 9.2, whose nodes no longer take xdist's group suffix.)
+"""
 
 import os
 import sys
@@ -9,3 +17,18 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
 import run  # noqa: E402
 
 run.use_compilation_cache()
+
+GROUPS = {"tests/test_envs.py": "mjx-ants", "tests/test_faithful.py": "mjx-ants"}
+
+
+def pytest_xdist_make_scheduler(config, log):
+  if config.getvalue("dist") != "loadfile":
+    return None  # xdist's own
+  from xdist.scheduler import LoadFileScheduling
+
+  class FileGroups(LoadFileScheduling):
+    def _split_scope(self, nodeid: str) -> str:
+      file = super()._split_scope(nodeid)
+      return GROUPS.get(file, file)
+
+  return FileGroups(config, log)

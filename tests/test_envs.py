@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 import envs
+import shared_envs
+from envs.reference import REF_N, REF_STEPS, random_inputs, rollout_mjx
 
 KEY = jax.random.PRNGKey(0)
 STEPS = 50  # every rollout below has this length, so each env compiles one rollout
@@ -19,8 +21,8 @@ class Sim:
   (`test_reset_is_reset_lazy_plus_forward` checks that the two give the same trajectory). For
   the same reason `place` only moves the robot."""
 
-  def __init__(self, name, **overrides):
-    self.env = env = envs.make(name, **overrides)
+  def __init__(self, name):
+    self.env = env = shared_envs.env(name)  # test_faithful.py's env object: see the vmap test
     self.reset = jax.jit(env.reset_lazy)
 
     def rollout(state, action, xfrc):
@@ -255,16 +257,17 @@ def test_fall_block_bridges_the_chasm():
 
 
 def test_vmap_matches_single_envs():
-  """A vmapped step of 3 envs against each env stepped alone. The 3 starts are the module's
-  compiled single reset, stacked (a vmapped reset would be one more ant program to compile; the
-  trainer's and test_faithful.py's vmapped resets run it), and each env alone is the first
-  step of the module's compiled rollout (a single step would be one more)."""
+  """A vmapped rollout against each env stepped alone, after the first step. The vmapped rollout
+  is test_faithful.py's: `envs.reference.rollout_mjx` from its 64 random starts and actions, on
+  the same env object (conftest.py runs both files in one worker), so its compiled program is
+  shared; each env alone is the first step of this module's compiled rollout. (A vmapped step of
+  its own cost this test over a minute of compiling.)"""
   s = sim("antmaze")
-  starts = [s.reset(k) for k in jax.random.split(KEY, 3)]
-  acts = jax.random.uniform(KEY, (3, 8), minval=-30, maxval=30)
-  batch = jax.tree.map(lambda *x: jnp.stack(x), *starts)
-  batched = jax.jit(jax.vmap(s.env.step))(batch, acts)
+  states, actions = random_inputs(s.env, jax.random.PRNGKey(1), REF_N, REF_STEPS)
+  pos, obs = rollout_mjx(s.env, states, actions, obs=True)
   for i in range(3):
-    one = s.run(starts[i], acts[i], obs=True)[2][0]
-    np.testing.assert_allclose(batched.obs[i], one, rtol=1e-4, atol=1e-5)
-  assert not np.allclose(batched.obs[0], batched.obs[1])  # three different envs
+    start = jax.tree.map(lambda x: x[i], states)
+    _, one_pos, one_obs = s.run(start, actions[i, 0], obs=True)
+    np.testing.assert_allclose(obs[i, 0], one_obs[0], rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(pos[i, 0], one_pos[0], rtol=1e-4, atol=1e-5)
+  assert not np.allclose(obs[0, 0], obs[1, 0])  # different envs

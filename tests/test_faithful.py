@@ -19,23 +19,22 @@ distributions:
   height by only 0.006.
 """
 
-import functools
-
 import jax
 import numpy as np
 import pytest
 from scipy import stats
 
 import envs
-from envs.reference import (ALPHA, disagreements, place, random_inputs, reference_model,
-                            rollout_c, rollout_mjx, summary_stats)
+import shared_envs
+from envs.reference import (ALPHA, REF_N, REF_STEPS, disagreements, place, random_inputs,
+                            reference_model, rollout_c, rollout_mjx, summary_stats)
 
-N, STEPS = 64, 100
+N, STEPS = REF_N, REF_STEPS
 
 
-@functools.lru_cache(maxsize=None)
-def _env(name):  # one env object per task, so both fixtures share its compiled rollout
-  return envs.make(name)
+# One env object per task, shared with test_envs.py (one worker: conftest.py), so that every
+# fixture here and test_envs.py's vmap test share its compiled rollout.
+_env = shared_envs.env
 
 
 @pytest.fixture(scope="module", params=["antmaze", "antpush", "antfall"])
