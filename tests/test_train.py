@@ -81,7 +81,7 @@ def test_vmap_over_seeds_and_hyperparameters_equals_separate_runs(vmapped_tiny):
   low critic where it started, the other moves it."""
   trainer, keys, hyper, st_v, m_v = vmapped_tiny
   train = jax.jit(trainer.train)
-  init_v = jax.vmap(trainer.init)(keys, hyper)
+  init_v = jax.jit(jax.vmap(trainer.init))(keys, hyper)  # eager: ~240 op-by-op compiles
   params = lambda st: [np.asarray(x) for x in jax.tree.leaves((st.lo.actor, st.lo.critic,
                                                                  st.hi.actor, st.hi.critic))]
   for i in range(2):
