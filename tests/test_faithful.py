@@ -24,7 +24,6 @@ import numpy as np
 import pytest
 from scipy import stats
 
-import envs
 import shared_envs
 from envs.reference import (ALPHA, REF_N, REF_STEPS, disagreements, place, random_inputs,
                             reference_model, rollout_c, rollout_mjx, summary_stats)
