@@ -19,11 +19,14 @@ def reference_model(env: MazeEnv) -> mujoco.MjModel:
   return mujoco.MjModel.from_xml_string(build_xml(env.task, REFERENCE_PHYSICS))
 
 
-def random_inputs(env: MazeEnv, key: jax.Array, n: int, steps: int):
+def random_inputs(env: MazeEnv, key: jax.Array, n: int, steps: int,
+                  compiler_options: dict | None = None):
   """`n` start states drawn by `env.reset_lazy` (`env.reset`'s qpos, qvel, obs and info without
-  its `mjx.forward`, which compiles as long as a step does) and uniform random action sequences."""
+  its `mjx.forward`, which compiles as long as a step does) and uniform random action sequences.
+  `compiler_options` go to `jax.jit` (the tests compile these short programs unoptimised)."""
   k_reset, k_act = jax.random.split(key)
-  states = jax.jit(jax.vmap(env.reset_lazy))(jax.random.split(k_reset, n))  # eager: minutes
+  states = jax.jit(jax.vmap(env.reset_lazy), compiler_options=compiler_options)(
+      jax.random.split(k_reset, n))  # eager: minutes
   actions = jax.random.uniform(k_act, (n, steps, env.action_size),
                                minval=env.action_low, maxval=env.action_high)
   return states, actions
@@ -32,21 +35,23 @@ def random_inputs(env: MazeEnv, key: jax.Array, n: int, steps: int):
 # tests/test_faithful.py's comparison: 64 starts of 100 control steps each (see its docstring)
 REF_N, REF_STEPS = 64, 100
 
-_ROLLOUTS: dict[int, tuple[MazeEnv, object]] = {}  # id(env) -> (env, its jitted rollout)
+_ROLLOUTS: dict[tuple, tuple[MazeEnv, object]] = {}  # (id(env), options) -> (env, rollout)
 
 
-def rollout_mjx(env: MazeEnv, states, actions, obs: bool = False):
+def rollout_mjx(env: MazeEnv, states, actions, obs: bool = False,
+                compiler_options: dict | None = None):
   """Robot x, y, z after every control step: (n, steps, 3), and with `obs` also the
-  observations after every step, (n, steps, obs size). One compiled rollout per env, whichever
-  is asked for."""
-  if id(env) not in _ROLLOUTS:
+  observations after every step, (n, steps, obs size). One compiled rollout per env (and
+  `compiler_options`, passed to `jax.jit`), whichever is asked for."""
+  key = (id(env), tuple(sorted((compiler_options or {}).items())))
+  if key not in _ROLLOUTS:
     def one(state, acts):
       def body(s, a):
         s = env.step(s, a)
         return s, (env.position(s), s.obs)
       return jax.lax.scan(body, state, acts)[1]
-    _ROLLOUTS[id(env)] = (env, jax.jit(jax.vmap(one)))
-  pos, observed = _ROLLOUTS[id(env)][1](states, actions)
+    _ROLLOUTS[key] = (env, jax.jit(jax.vmap(one), compiler_options=compiler_options))
+  pos, observed = _ROLLOUTS[key][1](states, actions)
   return (np.asarray(pos), np.asarray(observed)) if obs else np.asarray(pos)
 
 

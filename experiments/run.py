@@ -35,9 +35,11 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from hirl_jax.runs import (build_from_config, from_checkpoint, latest_checkpoint,  # noqa: E402
                            to_checkpoint)
+from hirl_jax.train import QUICK_COMPILE  # noqa: E402
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
 GROUPS = ("env", "algo", "schedule")  # config groups: `key=name` picks configs/<key>/<name>.yaml
+COMPILE = {"optimized": None, "quick": QUICK_COMPILE}  # compile=: the training programs' options
 
 
 def use_compilation_cache() -> None:
@@ -159,6 +161,8 @@ def _check_common(cfg) -> int:
     positive_int(key)
   if not isinstance(cfg.resume, bool):
     raise UsageError(f"resume={cfg.resume!r}: must be true or false")
+  if cfg.compile not in COMPILE:
+    raise UsageError(f"compile={cfg.compile!r}: allowed: {', '.join(COMPILE)}")
   loggers(cfg)
   return -(-cfg.steps // cfg.eval_every)  # the budget rounded up to whole evaluation blocks
 
@@ -172,6 +176,9 @@ def build_brax(cfg, argv: list[str]) -> int:
     raise UsageError(f"{own[0]}: algo={cfg.algo} is brax's and takes no train.* or hyper.* "
                      f"settings; its settings are brax.* (experiments/configs/algo/"
                      f"{cfg.algo}.yaml)")
+  if cfg.compile != "optimized":
+    raise UsageError(f"compile={cfg.compile}: algo={cfg.algo} is compiled inside brax's train "
+                     f"functions, which take no compiler options; use compile=optimized")
   if cfg.resume:
     raise UsageError(f"resume=true: algo={cfg.algo} cannot resume (brax's train functions "
                      f"start from scratch)")
@@ -216,20 +223,26 @@ def build(cfg):
   return env, trainer, hyper, blocks
 
 
+NOT_COMPARED = ("out", "compile")  # a run may resume elsewhere, or compiled otherwise
+
+
 def _config_text(cfg, keep_out: bool = True) -> str:
-  """The config as written to config.yaml (without `resume`; without `out` for comparing)."""
+  """The config as written to config.yaml (without `resume`; without NOT_COMPARED for
+  comparing)."""
   from omegaconf import OmegaConf
   c = OmegaConf.to_container(cfg)
   c.pop("resume", None)
   if not keep_out:
-    c.pop("out", None)
+    for k in NOT_COMPARED:
+      c.pop(k, None)
   return OmegaConf.to_yaml(c)
 
 
 def _same_config(path: str, cfg) -> bool:
   from omegaconf import OmegaConf
   old = OmegaConf.load(path)
-  old.pop("out", None)
+  for k in NOT_COMPARED:
+    old.pop(k, None)
   return OmegaConf.to_yaml(old) == _config_text(cfg, keep_out=False)
 
 
@@ -332,7 +345,7 @@ def main_brax(cfg, blocks, out, t_start) -> int:
   return 0
 
 
-_PROGRAMS: dict = {}  # (env, env overrides, TrainConfig) -> (trainer, jitted init, jitted block)
+_PROGRAMS: dict = {}  # (env, env overrides, TrainConfig, compile) -> (trainer, init, block)
 
 
 def _programs(cfg, trainer):
@@ -341,10 +354,13 @@ def _programs(cfg, trainer):
   the traced programs instead of tracing them again (~10 s for a tiny point-maze block)."""
   import jax
   from omegaconf import OmegaConf
-  key = (cfg.env, repr(OmegaConf.to_container(cfg.env_overrides)), trainer.cfg)
+  key = (cfg.env, repr(OmegaConf.to_container(cfg.env_overrides)), trainer.cfg, cfg.compile)
   if key not in _PROGRAMS:
-    _PROGRAMS[key] = (trainer, jax.jit(jax.vmap(trainer.init, in_axes=(0, None))),
-                      jax.jit(jax.vmap(trainer.block, in_axes=(0, None)), donate_argnums=0))
+    options = COMPILE[cfg.compile]
+    _PROGRAMS[key] = (trainer,
+                      jax.jit(jax.vmap(trainer.init, in_axes=(0, None)), compiler_options=options),
+                      jax.jit(jax.vmap(trainer.block, in_axes=(0, None)), donate_argnums=0,
+                              compiler_options=options))
   return _PROGRAMS[key]
 
 

@@ -33,6 +33,12 @@ from hirl_jax.buffer import (ReplayBuffer, buffer_add, buffer_init, buffer_sampl
 ALGOS = ("td3", "hac", "hiro", "hiro_norelabel", "hirl", "hirl_norelabel", "hirl_noex")
 STUDENT_ALGOS = ("hirl", "hirl_norelabel", "hirl_noex")
 
+# `jax.jit(f, compiler_options=QUICK_COMPILE)`: XLA's CPU backend optimisation off (LLVM at -O0,
+# no fusion emitters). Same float32 maths, not always the same bits. On the 2-core CPU of
+# docs/ci-profile.md (session 8) training programs compiled ~30 % faster and ran ~2x slower:
+# for smoke runs (experiments/run.py's compile=quick) and the tests' short programs.
+QUICK_COMPILE = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:

@@ -160,6 +160,7 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
     (["algo=brax_ppo", "brax.num_envs=7"], ["brax.num_envs=7", "multiple"]),
     (["algo=brax_sac", "train.num_envs=4"], ["train.num_envs", "brax"]),
     (["algo=brax_sac", "resume=true"], ["resume", "cannot resume"]),
+    (["algo=brax_ppo", "compile=quick"], ["compile=quick", "compile=optimized"]),
     (["logger=wandb"], ["logger='wandb'", "tensorboard"]),
 ])
 def test_bad_brax_input_is_one_line_exit_2(args, words, capsys, tmp_path):

@@ -7,7 +7,8 @@ import pytest
 
 import envs
 import shared_envs
-from envs.reference import REF_N, REF_STEPS, random_inputs, rollout_mjx
+from envs.reference import REF_N, REF_STEPS
+from quick import random_inputs, rollout_mjx
 
 KEY = jax.random.PRNGKey(0)
 STEPS = 50  # every rollout below has this length, so each env compiles one rollout
@@ -19,7 +20,9 @@ class Sim:
   `reset` is `env.reset_lazy`, the trainer's reset: `env.reset` adds an `mjx.forward` that
   compiles as long as a whole step does, and whose derived fields `step` recomputes anyway
   (`test_reset_is_reset_lazy_plus_forward` checks that the two give the same trajectory). For
-  the same reason `place` only moves the robot."""
+  the same reason `place` only moves the robot. Compiled with XLA's defaults, not tests/quick.py:
+  that test compares `reset` and `reset_lazy`, two programs, bit for bit, which unoptimised
+  code does not give (one qvel element an ulp apart, measured)."""
 
   def __init__(self, name):
     self.env = env = shared_envs.env(name)  # test_faithful.py's env object: see the vmap test

@@ -4,6 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+import quick
 from doubles import FreePointMaze
 from hirl_jax import hac
 from hirl_jax.train import Hyper, config_for_algo, make_train
@@ -58,12 +59,12 @@ def _trainer(**kw):
 
 def test_hac_batches_from_collected_segments():
   tr = _trainer()
-  st = jax.jit(tr.init)(jax.random.PRNGKey(1), Hyper(her_ratio=1.0, hac_test_prob=1.0))
-  seg = jax.jit(lambda s, k: tr._segment(s, k, False)[0])
+  st = quick.jit(tr.init)(jax.random.PRNGKey(1), Hyper(her_ratio=1.0, hac_test_prob=1.0))
+  seg = quick.jit(lambda s, k: tr._segment(s, k, False)[0])
   for i in range(3):
     st = seg(st, jax.random.PRNGKey(i))
   lo = jax.tree.map(np.asarray, st.lo_buf.data)
-  b = jax.jit(tr._hac_low_batch)(st, jax.random.PRNGKey(7))
+  b = quick.jit(tr._hac_low_batch)(st, jax.random.PRNGKey(7))
   # her_ratio 1: every goal is s2[j] - s[i] for a step j >= i of the same env and segment
   n, c = 2, 10
   for k in range(64):
@@ -75,7 +76,7 @@ def test_hac_batches_from_collected_segments():
     assert any(np.allclose(lo["s2"][j, :2] - lo["s"][i, :2], g, atol=1e-5) for j in later)
     assert s_in[0] == 0.0 and s_in[1] == 0.0  # the low level still has its x, y zeroed
   assert set(np.unique(np.asarray(b.reward))) <= {0.0, -1.0}
-  hb = jax.jit(tr._hac_high_batch)(st, jax.random.PRNGKey(8))
+  hb = quick.jit(tr._hac_high_batch)(st, jax.random.PRNGKey(8))
   r, d = np.asarray(hb.reward), np.asarray(hb.discount)
   assert set(np.unique(r)) <= {0.0, -1.0, -10.0} and (d[r == -10.0] == 0).all()
   assert (r == -10.0).any()  # every subgoal was tested; the untrained low level misses some
@@ -83,7 +84,7 @@ def test_hac_batches_from_collected_segments():
 
 def test_hac_trains_with_bounded_critics():
   tr = _trainer()
-  st, m = jax.jit(tr.train)(jax.random.PRNGKey(2))
+  st, m = quick.jit(tr.train)(jax.random.PRNGKey(2))
   for k, v in m.items():
     assert np.isfinite(np.asarray(v)).all(), k
   b = tr._hac_high_batch(st, jax.random.PRNGKey(3))

@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import quick
 from doubles import FreePointMaze
 from hirl_jax import hirl
 from hirl_jax.agent import TD3Hyper, TD3Nets, actor_step, td3_init
@@ -69,7 +70,7 @@ def test_distillation_pulls_the_student_and_vanishes_at_alpha_zero():
   obs = jax.random.normal(jax.random.PRNGKey(3), (64, 7))
   pi_h = nets.act(hi.actor, obs)
 
-  @jax.jit
+  @quick.jit
   def steps(stu, alpha):
     eq6 = lambda a, q1: hirl.eq6_student_actor_loss(q1, pi_h, a, alpha)
     return jax.lax.fori_loop(
@@ -78,7 +79,7 @@ def test_distillation_pulls_the_student_and_vanishes_at_alpha_zero():
   gap = lambda s: float(hirl.eq5_policy_distillation(pi_h, nets.act(s.actor, obs)))
   assert gap(steps(stu, 1.0)) < 0.5 * gap(stu)
   # alpha_pi = 0: the student's step is exactly TD3's plain actor step
-  plain = jax.jit(lambda s: jax.lax.fori_loop(
+  plain = quick.jit(lambda s: jax.lax.fori_loop(
       0, 20, lambda i, s: actor_step(nets, s, obs, hp)[0], s))(stu)
   for a, b in zip(jax.tree.leaves(steps(stu, 0.0).actor), jax.tree.leaves(plain.actor)):
     np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
@@ -87,9 +88,9 @@ def test_distillation_pulls_the_student_and_vanishes_at_alpha_zero():
 def _run_iterations_vmapped(trainer, hypers, until):
   """States after each iteration up to env step `until`, one seed per hyper setting (same key)."""
   n = len(hypers)
-  st = jax.jit(jax.vmap(trainer.init))(jnp.stack([jax.random.PRNGKey(4)] * n),
+  st = quick.jit(jax.vmap(trainer.init))(jnp.stack([jax.random.PRNGKey(4)] * n),
                                        stack_hypers(hypers))
-  it = jax.jit(jax.vmap(trainer.iteration, in_axes=(0, None)))
+  it = quick.jit(jax.vmap(trainer.iteration, in_axes=(0, None)))
   states, logs = [], []
   for i in range(until // S):
     st, log = it(st, jnp.int32(i))
@@ -102,9 +103,12 @@ def _run_iterations_vmapped(trainer, hypers, until):
 # 20S in all: phases 10S-14S and 14S-18S; the tail 18S-20S starts none):
 # 0: beta = 0 at both merges (no-op merges: the reference); 1: beta_start = 0.4 at the first
 # merge only; 2: beta_end = 0.2 at the last merge only; 3: the defaults; 4: frozen learners
-# (learning rates 0), no high-level noise and only the student proposing (p_threshold 0);
+# (learning rates 0, and tau 0 so that no target moves: tau theta + (1 - tau) theta rounds to
+# theta only where the compiler fuses it into one FMA), no high-level noise and only the
+# student proposing (p_threshold 0);
 # 5: only the high level proposing (p_threshold 1).
-FROZEN = Hyper(p_threshold=0.0, hi=TD3Hyper(actor_lr=0.0, critic_lr=0.0, explore_noise=0.0))
+FROZEN = Hyper(p_threshold=0.0, hi=TD3Hyper(actor_lr=0.0, critic_lr=0.0, tau=0.0,
+                                            explore_noise=0.0))
 PHASE_HYPERS = [Hyper(beta_start=0.0, beta_end=0.0), Hyper(beta_start=0.4, beta_end=0.0),
                 Hyper(beta_start=0.0, beta_end=0.2), Hyper(), FROZEN, Hyper(p_threshold=1.0)]
 I_START, I_TAIL = T_INIT // S, (T_INIT + 8 * S) // S  # first phase's and the tail's iterations
@@ -162,7 +166,8 @@ def test_students_are_fresh_at_phase_starts_only():
       assert same != fresh, (i, part)
     if fresh:
       key_before = states[i - 1].key[4]
-      want = td3_init(trainer.hi_nets, jax.random.split(key_before)[1], FROZEN.hi)
+      want = quick.jit(lambda k: td3_init(trainer.hi_nets, k, FROZEN.hi))(
+          jax.random.split(key_before)[1])  # compiled as the loop is: the same bits
       for part in parts:
         np.testing.assert_array_equal(_leaves(getattr(states[i].student, part), 4),
                                       np.concatenate([np.ravel(x) for x in
@@ -219,7 +224,7 @@ def test_p_threshold_decides_who_acts():
 @pytest.mark.parametrize("algo", ["hirl_noex", "td3"])  # hirl_norelabel: the test below
 def test_variants_train_with_finite_losses(algo):
   trainer = tiny(algo)
-  _, m = jax.jit(trainer.train)(jax.random.PRNGKey(6))
+  _, m = quick.jit(trainer.train)(jax.random.PRNGKey(6))
   for k, v in m.items():
     assert np.isfinite(np.asarray(v)).all(), k
   if algo == "hirl_noex":
@@ -234,9 +239,9 @@ def test_hirl_norelabel_student_samples_only_the_newest_window():
   Before that, every level's losses stay finite in every iteration (the low level learns)."""
   trainer = tiny("hirl_norelabel")
   assert trainer.cfg.recent_window == 50 and not trainer.cfg.relabel
-  st = jax.jit(trainer.init)(jax.random.PRNGKey(4),
+  st = quick.jit(trainer.init)(jax.random.PRNGKey(4),
                              Hyper(hi=TD3Hyper(actor_lr=0.0, critic_lr=0.0)))
-  it = jax.jit(trainer.iteration)
+  it = quick.jit(trainer.iteration)
   last = trainer.cfg.total_steps // S - 1  # inside the second phase
   for i in range(last):
     st, log = it(st, jnp.int32(i))

@@ -24,9 +24,10 @@ from mujoco.mjx._src import collision_driver, forward, smooth
 from mujoco.mjx._src import solver as mjx_solver
 
 import envs
+import quick
 from envs import collision, solver
 from envs.maze import build_xml
-from envs.reference import random_inputs
+from quick import random_inputs
 
 
 @functools.lru_cache(maxsize=None)
@@ -56,15 +57,16 @@ def _solver_inputs(task):
       d = forward.fwd_position(m, d)
     return forward.fwd_acceleration(m, forward.fwd_actuation(m, forward.fwd_velocity(m, d)))
 
-  return env, m, jax.jit(jax.vmap(smooth_terms))(state)
+  return env, m, quick.jit(jax.vmap(smooth_terms))(state)
 
 
 @pytest.mark.parametrize("task", ["antpush", "antfall"])
 def test_exact_newton_matches_converged_mjx_solver(task):
   env, m, d = _solver_inputs(task)
-  ours = jax.jit(jax.vmap(lambda d: solver.newton_solve(m, d, env.config.physics.iterations)))(d)
+  iters = env.config.physics.iterations
+  ours = quick.jit(jax.vmap(lambda d: solver.newton_solve(m, d, iters)))(d)
   m_full = m.tree_replace({"opt.iterations": 100, "opt.ls_iterations": 50})
-  full = jax.jit(jax.vmap(lambda d: mjx_solver.solve(m_full, d)))(d)
+  full = quick.jit(jax.vmap(lambda d: mjx_solver.solve(m_full, d)))(d)
   scale = jnp.linalg.norm(full.qacc, axis=1) + 1e-3
   err = jnp.linalg.norm(ours.qacc - full.qacc, axis=1) / scale
   assert float(err.max()) < 1e-3, f"worst relative qacc error {float(err.max()):.2e}"
@@ -84,8 +86,8 @@ def test_batched_newton_finishes_the_slow_envs_alone_with_the_same_steps(task):
   env, m, d = _solver_inputs(task)
   cap = env.config.physics.iterations
   run = lambda compact: jax.vmap(lambda d: solver._newton(solver._problem(m, d), cap, compact))
-  whole, compacted = jax.jit(run(1))(d), jax.jit(run(8))(d)
-  alone = jax.jit(lambda d: jax.lax.map(
+  whole, compacted = quick.jit(run(1))(d), quick.jit(run(8))(d)
+  alone = quick.jit(lambda d: jax.lax.map(
       lambda x: solver._newton(solver._problem(m, x), cap, 8), d))(d)
   its = np.asarray(whole.it)
   # the small batch ran if, after some step, 1 to 64 / 8 envs were still running
@@ -113,7 +115,7 @@ def _random_poses(env, key, n):
     qpos = qpos.at[15:].add(jax.random.uniform(k[4], (mj.nq - 15,), minval=-16.0, maxval=16.0))
     return smooth.kinematics(env.mjx_model, env._data0.replace(qpos=qpos))
 
-  return jax.jit(jax.vmap(pose))(jax.random.split(key, n))
+  return quick.jit(jax.vmap(pose))(jax.random.split(key, n))
 
 
 def _segment_box_truth(d, g_seg, g_box, radius, half_len, box_half, samples=20001):
@@ -145,7 +147,7 @@ def test_closed_form_contacts_are_exact(task):
     assert collision.FUNCTIONS[key.types].ncon == ncon  # make_data's contact arrays must fit
     out = []
     for fn in (theirs_fn, collision.FUNCTIONS[key.types]):
-      dist, _, frame = jax.jit(jax.vmap(lambda d, fn=fn: fn(m, d, key, geom)))(d)
+      dist, _, frame = quick.jit(jax.vmap(lambda d, fn=fn: fn(m, d, key, geom)))(d)
       dist = np.asarray(dist).reshape(n, len(pairs), ncon)
       normal = np.asarray(frame)[..., 0, :].reshape(n, len(pairs), ncon, 3)
       deepest = dist.argmin(-1)[..., None]

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import envs
+import quick
 from envs.tasks import CELL, WALL
 
 LAYOUTS = ["pointswitchback", "pointzigzag"]
@@ -55,7 +56,7 @@ def _driver(env):
       return (s, i), None
     s0 = env.reset_lazy(jax.random.PRNGKey(0), goal)  # env.reset's qpos, obs and info
     return jax.lax.scan(body, (s0, 0), None, length=EPISODE)[0][0]
-  jitted = jax.jit(drive)
+  jitted = quick.jit(drive)
 
   def run(goal, waypoints):
     w = np.concatenate([waypoints, np.repeat(waypoints[-1:], MAX_WAYPOINTS - len(waypoints), 0)])
@@ -69,7 +70,7 @@ def test_layout_builds_resets_in_its_start_cell_and_every_goal_is_reachable(name
   task = env.task
   assert task.robot == "point" and len(task.eval_goals) == 3
   # reset_lazy: env.reset's qpos and goals without its mjx.forward (test_envs.py checks that)
-  states = jax.jit(jax.vmap(env.reset_lazy))(jax.random.split(jax.random.PRNGKey(1), 64))
+  states = quick.jit(jax.vmap(env.reset_lazy))(jax.random.split(jax.random.PRNGKey(1), 64))
   xy = np.asarray(states.data.qpos[:, :2])
   assert (np.abs(xy) < CELL / 2 - 1).all()  # inside the start cell, centred at (0, 0)
   goals = np.asarray(states.info["goal"])

@@ -21,9 +21,10 @@ import render  # noqa: E402
 import results  # noqa: E402
 import run  # noqa: E402
 
+# compile=quick: these runs' cost is compiling (tests/quick.py)
 TINY = ["env=pointmaze", "seeds=2", "steps=1600", "eval_every=800", "eval_episodes=2",
         "train.warmup_steps=800", "train.batch_size=32", "train.buffer_size=2000",
-        "train.hidden_lo=[32,32]", "train.hidden_hi=[32,32]", "train.num_envs=2"]
+        "train.hidden_lo=[32,32]", "train.hidden_hi=[32,32]", "train.num_envs=2", "compile=quick"]
 
 
 def _without_seconds(path):
@@ -203,6 +204,36 @@ def test_compare_and_render_on_the_tiny_run(tiny_run, tmp_path, capsys):
   assert compare.main([str(tmp_path)]) == 2
 
 
+def _without_compile(args):
+  return [a for a in args if not a.startswith("compile=")]
+
+
+def test_a_run_resumes_with_either_compile(tiny_run):
+  """compile changes how the programs are compiled, not what they compute: resume=true accepts
+  either (and still rejects a changed setting)."""
+  args = _without_compile(TINY) + ["algo=hiro", f"out={tiny_run}", "resume=true"]
+  assert run._same_config(tiny_run / "config.yaml", run.compose(args + ["compile=optimized"]))
+  other = [a.replace("seeds=2", "seeds=3") for a in args]
+  assert not run._same_config(tiny_run / "config.yaml", run.compose(other + ["compile=quick"]))
+
+
+def test_compile_picks_the_training_programs_compiler_options(monkeypatch):
+  """compile=quick jits the seed-vmapped init and block with QUICK_COMPILE, compile=optimized
+  with XLA's defaults; neither key compiles anything here."""
+  import jax
+
+  from hirl_jax.train import QUICK_COMPILE
+  real, seen = jax.jit, []
+  monkeypatch.setattr(jax, "jit", lambda f, **kw: seen.append(kw.get("compiler_options"))
+                      or real(f, **kw))
+  monkeypatch.setattr(run, "_PROGRAMS", {})
+  for mode, want in (("quick", QUICK_COMPILE), ("optimized", None)):
+    cfg = run.compose(_without_compile(TINY) + [f"compile={mode}"])
+    seen.clear()
+    run._programs(cfg, run.build(cfg)[1])
+    assert seen == [want, want], mode
+
+
 @pytest.mark.parametrize("args, words", [
     (["env=nope"], ["env"]), (["algo=nope"], ["algo"]), (["train.foo=1"], ["train.foo"]),
     (["steps=0"], ["steps", "0"]), (["seeds=-2"], ["seeds", "-2"]),
@@ -215,7 +246,8 @@ def test_compare_and_render_on_the_tiny_run(tiny_run, tmp_path, capsys):
     (["train.goal_space=xyz"], ["goal_space", "xyz"]),
     (["seeds=100000", "train.buffer_size=200000"], ["estimated memory", "GB available"]),
     (["resume=true"], ["resume", "no run"]), (["schedule=nope"], ["schedule", "nope", "fast"]),
-    (["schedule=fast", "eval_every=1020"], ["eval_every", "1020", "40"])])
+    (["schedule=fast", "eval_every=1020"], ["eval_every", "1020", "40"]),
+    (["compile=fast"], ["compile", "fast", "optimized, quick"])])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path):
   assert run.main(args + [f"out={tmp_path}/x"]) == 2
   err = capsys.readouterr().err.strip()

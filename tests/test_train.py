@@ -11,6 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import quick
 from doubles import FreePointMaze
 from envs.pendulum import Pendulum
 from hirl_jax import hiro
@@ -67,7 +68,7 @@ def vmapped_tiny():
   vmapped over SWEEP's two entries."""
   trainer = _tiny(total_steps=800)
   keys, hyper = jax.random.split(jax.random.PRNGKey(1), 2), stack_hypers(SWEEP)
-  st_v, m_v = jax.jit(jax.vmap(trainer.train))(keys, hyper)
+  st_v, m_v = quick.jit(jax.vmap(trainer.train))(keys, hyper)
   return trainer, keys, hyper, st_v, m_v
 
 
@@ -80,12 +81,12 @@ def test_vmap_over_seeds_and_hyperparameters_equals_separate_runs(vmapped_tiny):
   shared seed fails. Numeric hyperparameters are leaves: the entry with critic lr 0 leaves its
   low critic where it started, the other moves it."""
   trainer, keys, hyper, st_v, m_v = vmapped_tiny
-  train = jax.jit(trainer.train)
-  init_v = jax.jit(jax.vmap(trainer.init))(keys, hyper)  # eager: ~240 op-by-op compiles
+  train = quick.jit(trainer.train)
+  init_v = quick.jit(jax.vmap(trainer.init))(keys, hyper)  # eager: ~240 op-by-op compiles
   params = lambda st: [np.asarray(x) for x in jax.tree.leaves((st.lo.actor, st.lo.critic,
                                                                  st.hi.actor, st.hi.critic))]
   for i in range(2):
-    init_i = jax.jit(trainer.init)(keys[i], _entry(hyper, i))
+    init_i = quick.jit(trainer.init)(keys[i], _entry(hyper, i))
     for a, b in zip(jax.tree.leaves(init_i), jax.tree.leaves(init_v)):
       np.testing.assert_allclose(np.asarray(a), np.asarray(b[i]), rtol=1e-6, atol=1e-7)
     st_i, m_i = train(keys[i], _entry(hyper, i))
@@ -109,6 +110,7 @@ def test_sharded_seeds_equal_unsharded(vmapped_tiny, tmp_path):
     import jax, numpy as np
     from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
     sys_path = __import__("sys").path.insert(0, %r)
+    import quick
     from hirl_jax.train import stack_hypers
     from tests.test_train import SWEEP, _tiny
     assert len(jax.devices()) == 2, jax.devices()
@@ -116,7 +118,7 @@ def test_sharded_seeds_equal_unsharded(vmapped_tiny, tmp_path):
     sh = NamedSharding(Mesh(np.array(jax.devices()), ("seed",)), P("seed"))
     keys = jax.device_put(jax.random.split(jax.random.PRNGKey(1), 2), sh)
     hyper = jax.device_put(stack_hypers(SWEEP), sh)
-    _, m = jax.jit(jax.vmap(trainer.train))(keys, hyper)
+    _, m = quick.jit(jax.vmap(trainer.train))(keys, hyper)
     assert len(m["lo_critic"].sharding.device_set) == 2
     np.savez(%r, **{k: np.asarray(v) for k, v in m.items()})
     print("SHARDED_OK")
@@ -136,7 +138,7 @@ def test_sharded_seeds_equal_unsharded(vmapped_tiny, tmp_path):
 def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   # one block, the program test_vmap_over_seeds_and_hyperparameters_equals_separate_runs runs
   on, off = _tiny("hiro", total_steps=800), _tiny("hiro_norelabel", total_steps=800)
-  st, _ = jax.jit(on.train)(jax.random.PRNGKey(4), _entry(stack_hypers(SWEEP), 0))
+  st, _ = quick.jit(on.train)(jax.random.PRNGKey(4), _entry(stack_hypers(SWEEP), 0))
   rows = buffer_sample(st.hi_buf, jax.random.PRNGKey(5), 64)
   b_off = off.high_batch(st, rows, jax.random.PRNGKey(6))
   np.testing.assert_array_equal(np.asarray(b_off.action), np.asarray(rows["g"]))
@@ -158,8 +160,8 @@ def test_collected_transitions_follow_hiro():
   whose ends are the low rows' s and s', and high_reward_scale x the sum of the c task rewards
   (-||xy - goal|| after each step), at the default scale and another."""
   trainer = _tiny()
-  init = jax.jit(trainer.init)
-  segment = jax.jit(lambda s: trainer._segment(s, jax.random.PRNGKey(8), True)[0])
+  init = quick.jit(trainer.init)
+  segment = quick.jit(lambda s: trainer._segment(s, jax.random.PRNGKey(8), True)[0])
   for scale in (0.1, 0.37):
     _check_collected(trainer, segment(init(jax.random.PRNGKey(7), Hyper(high_reward_scale=scale))),
                      scale)
@@ -218,7 +220,7 @@ def test_physics_blowup_resets_only_that_env_and_is_counted():
                         eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
                         hidden_hi=(32, 32), num_envs=4, update_ratio=0.25)
   tr = make_train(env, cfg)
-  st, m = jax.jit(tr.train)(jax.random.PRNGKey(9))
+  st, m = quick.jit(tr.train)(jax.random.PRNGKey(9))
   assert int(m["physics_resets"][0]) > 0
   for leaf in jax.tree.leaves((st.lo_buf.data, st.hi_buf.data, st.env.obs, st.lo, st.hi)):
     assert np.isfinite(np.asarray(leaf, dtype=np.float64)).all()

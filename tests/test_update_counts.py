@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import envs
+import quick
 from doubles import FreePointMaze
 from hirl_jax.buffer import buffer_sample
 from hirl_jax.train import config_for_algo, make_train
@@ -21,8 +22,8 @@ def _steps(st):
 
 def _per_iteration(trainer, n_iter):
   """The steps each iteration ran, and its logs."""
-  st = jax.jit(trainer.init)(jax.random.PRNGKey(0))
-  it = jax.jit(trainer.iteration)
+  st = quick.jit(trainer.init)(jax.random.PRNGKey(0))
+  it = quick.jit(trainer.iteration)
   prev, out = _steps(st), []
   for i in range(n_iter):
     st, log = it(st, jnp.int32(i))

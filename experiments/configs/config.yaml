@@ -16,6 +16,8 @@ out: null  # results folder; default runs/<env>-<algo>
 resume: false  # continue the run in `out` from its last checkpoint
 checkpoint_every: 1  # evaluations between orbax checkpoints
 keep_checkpoints: 2  # newest checkpoints kept
+compile: optimized  # quick: XLA's CPU backend optimisation off, for smoke runs: programs
+                   # compile ~30 % faster and run ~2x slower (hirl_jax.train.QUICK_COMPILE)
 logger: csv  # metrics.csv is always written; tensorboard (or csv,tensorboard) adds event files
              # in OUT/tensorboard/seed_<i>/ with the same scalars
 
