@@ -35,23 +35,21 @@ def random_inputs(env: MazeEnv, key: jax.Array, n: int, steps: int,
 # tests/test_faithful.py's comparison: 64 starts of 100 control steps each (see its docstring)
 REF_N, REF_STEPS = 64, 100
 
-_ROLLOUTS: dict[tuple, tuple[MazeEnv, object]] = {}  # (id(env), options) -> (env, rollout)
+_ROLLOUTS: dict[int, tuple[MazeEnv, object]] = {}  # id(env) -> (env, its jitted rollout)
 
 
-def rollout_mjx(env: MazeEnv, states, actions, obs: bool = False,
-                compiler_options: dict | None = None):
+def rollout_mjx(env: MazeEnv, states, actions, obs: bool = False):
   """Robot x, y, z after every control step: (n, steps, 3), and with `obs` also the
-  observations after every step, (n, steps, obs size). One compiled rollout per env (and
-  `compiler_options`, passed to `jax.jit`), whichever is asked for."""
-  key = (id(env), tuple(sorted((compiler_options or {}).items())))
-  if key not in _ROLLOUTS:
+  observations after every step, (n, steps, obs size). One compiled rollout per env, whichever
+  is asked for."""
+  if id(env) not in _ROLLOUTS:
     def one(state, acts):
       def body(s, a):
         s = env.step(s, a)
         return s, (env.position(s), s.obs)
       return jax.lax.scan(body, state, acts)[1]
-    _ROLLOUTS[key] = (env, jax.jit(jax.vmap(one), compiler_options=compiler_options))
-  pos, observed = _ROLLOUTS[key][1](states, actions)
+    _ROLLOUTS[id(env)] = (env, jax.jit(jax.vmap(one)))
+  pos, observed = _ROLLOUTS[id(env)][1](states, actions)
   return (np.asarray(pos), np.asarray(observed)) if obs else np.asarray(pos)
 
 

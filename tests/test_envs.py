@@ -7,8 +7,7 @@ import pytest
 
 import envs
 import shared_envs
-from envs.reference import REF_N, REF_STEPS
-from quick import random_inputs, rollout_mjx
+from envs.reference import REF_N, REF_STEPS, random_inputs, rollout_mjx
 
 KEY = jax.random.PRNGKey(0)
 STEPS = 50  # every rollout below has this length, so each env compiles one rollout

@@ -25,9 +25,8 @@ import pytest
 from scipy import stats
 
 import shared_envs
-from envs.reference import (ALPHA, REF_N, REF_STEPS, disagreements, place, reference_model,
-                            rollout_c, summary_stats)
-from quick import random_inputs, rollout_mjx  # compiled unoptimised: they run for seconds
+from envs.reference import (ALPHA, REF_N, REF_STEPS, disagreements, place, random_inputs,
+                            reference_model, rollout_c, rollout_mjx, summary_stats)
 
 N, STEPS = REF_N, REF_STEPS
 
