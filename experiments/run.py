@@ -226,13 +226,13 @@ def build(cfg):
 NOT_COMPARED = ("out", "compile")  # a run may resume elsewhere, or compiled otherwise
 
 
-def _config_text(cfg, keep_out: bool = True) -> str:
+def _config_text(cfg, for_comparing: bool = False) -> str:
   """The config as written to config.yaml (without `resume`; without NOT_COMPARED for
   comparing)."""
   from omegaconf import OmegaConf
   c = OmegaConf.to_container(cfg)
   c.pop("resume", None)
-  if not keep_out:
+  if for_comparing:
     for k in NOT_COMPARED:
       c.pop(k, None)
   return OmegaConf.to_yaml(c)
@@ -243,7 +243,7 @@ def _same_config(path: str, cfg) -> bool:
   old = OmegaConf.load(path)
   for k in NOT_COMPARED:
     old.pop(k, None)
-  return OmegaConf.to_yaml(old) == _config_text(cfg, keep_out=False)
+  return OmegaConf.to_yaml(old) == _config_text(cfg, for_comparing=True)
 
 
 def prepare_out(cfg) -> str:

@@ -89,7 +89,7 @@ def _run_iterations_vmapped(trainer, hypers, until):
   """States after each iteration up to env step `until`, one seed per hyper setting (same key)."""
   n = len(hypers)
   st = quick.jit(jax.vmap(trainer.init))(jnp.stack([jax.random.PRNGKey(4)] * n),
-                                       stack_hypers(hypers))
+                                         stack_hypers(hypers))
   it = quick.jit(jax.vmap(trainer.iteration, in_axes=(0, None)))
   states, logs = [], []
   for i in range(until // S):
@@ -240,7 +240,7 @@ def test_hirl_norelabel_student_samples_only_the_newest_window():
   trainer = tiny("hirl_norelabel")
   assert trainer.cfg.recent_window == 50 and not trainer.cfg.relabel
   st = quick.jit(trainer.init)(jax.random.PRNGKey(4),
-                             Hyper(hi=TD3Hyper(actor_lr=0.0, critic_lr=0.0)))
+                               Hyper(hi=TD3Hyper(actor_lr=0.0, critic_lr=0.0)))
   it = quick.jit(trainer.iteration)
   last = trainer.cfg.total_steps // S - 1  # inside the second phase
   for i in range(last):
