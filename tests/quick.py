@@ -21,3 +21,8 @@ jit = functools.partial(jax.jit, compiler_options=QUICK_COMPILE)
 
 # envs.reference's random starts and actions (test_physics_parts.py)
 random_inputs = functools.partial(reference.random_inputs, compiler_options=QUICK_COMPILE)
+
+# The same options as XLA_FLAGS, for programs the tests cannot pass compiler_options to (brax's
+# trainers jit their own functions): set in a subprocess's environment, they apply to every
+# program it compiles.
+XLA_FLAGS = " ".join(f"--{k}={str(v).lower()}" for k, v in QUICK_COMPILE.items())

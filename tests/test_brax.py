@@ -102,8 +102,8 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
   """The runner's side of algo=brax_*: what it passes to brax's train, and how brax's eval
   metrics become metrics.csv rows (x G for the round-robin goals), summary.json, TensorBoard
   and a compare.py overlay. brax's train is replaced by one that checks its arguments and
-  reports known metrics: running brax's trainers costs minutes of compiling per test
-  (measured by hand: docs/results/point/README.md)."""
+  reports known metrics. brax's trainers themselves run in tests/test_brax_train.py (a
+  minute or more of compiling per trainer and task)."""
   import inspect
 
   import brax_baselines
