@@ -48,6 +48,55 @@ def iqm_difference(a, b, n_boot: int = 10000, seed: int = 0) -> dict:
   return {"diff": float(iqm(a) - iqm(b)), "ci95": [float(lo), float(hi)], "p": p}
 
 
+def seed_model(kind: str, mean: float, sd: float = 0.0):
+  """A model of per-seed final success, for power estimates: `draw(rng, shape)`.
+  - "solve": each seed solves the goal (1.0) with probability `mean`, else fails (0.0): the
+    all-or-nothing seeds of the ant and point tasks;
+  - "beta": a continuous spread, Beta with this `mean` and `sd` (sd**2 < mean (1 - mean))."""
+  if not 0.0 <= mean <= 1.0:
+    raise ValueError(f"mean={mean}: a success rate, allowed 0 to 1")
+  if kind == "solve":
+    return lambda rng, shape: (rng.random(shape) < mean).astype(float)
+  if kind == "beta":
+    if not 0.0 < sd ** 2 < mean * (1 - mean):
+      raise ValueError(f"sd={sd}: a Beta with mean {mean} needs 0 < sd < "
+                       f"{np.sqrt(mean * (1 - mean)):.3f}")
+    k = mean * (1 - mean) / sd ** 2 - 1
+    return lambda rng, shape: rng.beta(mean * k, (1 - mean) * k, shape)
+  raise ValueError(f"kind={kind!r}: allowed 'solve', 'beta'")
+
+
+def mann_whitney_power(draw_a, draw_b, n: int, alpha: float = 0.05, sims: int = 4000,
+                       seed: int = 0) -> float:
+  """The share of `sims` simulated comparisons of n seeds against n (draw_*: seed_model) in
+  which the two-sided Mann-Whitney U test (compare.py's) gives p < alpha. A comparison whose
+  2n values are all equal counts as not detected, as compare.py reports p = 1 for it."""
+  rng = np.random.default_rng(seed)
+  a, b = draw_a(rng, (sims, n)), draw_b(rng, (sims, n))
+  ab = np.concatenate([a, b], axis=1)
+  tied = np.ptp(ab, axis=1) == 0
+  p = np.ones(sims)
+  if (~tied).any():
+    p[~tied] = stats.mannwhitneyu(a[~tied], b[~tied], alternative="two-sided", axis=1).pvalue
+  return float((p < alpha).mean())
+
+
+def seeds_for_power(draw_a, draw_b, power: float = 0.8, alpha: float = 0.05,
+                    n_max: int = 512, sims: int = 4000, seed: int = 0) -> int | None:
+  """The smallest n (seeds per algorithm, from 2 up to n_max, doubling then bisecting) at
+  which `mann_whitney_power` reaches `power`; None if n_max does not."""
+  pw = lambda n: mann_whitney_power(draw_a, draw_b, n, alpha, sims, seed)
+  lo, hi = 1, 2
+  while pw(hi) < power:
+    if hi >= n_max:
+      return None
+    lo, hi = hi, min(2 * hi, n_max)
+  while hi - lo > 1:
+    mid = (lo + hi) // 2
+    lo, hi = (lo, mid) if pw(mid) >= power else (mid, hi)
+  return hi
+
+
 FIRST_SUCCESS_THRESHOLD = 0.8  # issue 13: "time to success" is the first evaluation at >= 0.8
 
 

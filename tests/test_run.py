@@ -136,6 +136,35 @@ def test_iqm_difference_on_synthetic_seeds():
   assert results.iqm_difference(a, b)["diff"] == 0.0
 
 
+def test_power_of_the_rank_test_on_known_cases(tmp_path, capsys):
+  """results.mann_whitney_power and seeds_for_power against known answers: with no difference
+  the test fires at about alpha; all-or-nothing seeds at 0.4 against 0.6 need about
+  2 (z_0.975 + z_0.8)^2 p(1 - p) / 0.2^2 = 98 seeds each (the normal approximation); Beta seeds
+  0.6 apart are told apart with 4. experiments/power.py prints these for a run's spread."""
+  import power
+  beta = lambda m: results.seed_model("beta", m, 0.15)
+  assert 0.03 < results.mann_whitney_power(beta(0.5), beta(0.5), 8) < 0.07
+  solve = lambda m: results.seed_model("solve", m)
+  assert results.mann_whitney_power(solve(0.4), solve(0.4), 16) < 0.07
+  assert 85 <= results.seeds_for_power(solve(0.4), solve(0.6)) <= 112
+  assert results.seeds_for_power(beta(0.2), beta(0.8)) <= 4
+  assert results.seeds_for_power(solve(0.5), solve(0.5), n_max=64) is None  # never detected
+  assert results.mann_whitney_power(solve(0.0), solve(0.0), 8) == 0.0  # all tied: p = 1
+  with pytest.raises(ValueError, match="kind='gauss'.*'solve', 'beta'"):
+    results.seed_model("gauss", 0.5)
+  with pytest.raises(ValueError, match="sd=0.6"):
+    results.seed_model("beta", 0.5, 0.6)
+  run = tmp_path / "run"
+  run.mkdir()
+  (run / "summary.json").write_text(json.dumps({"final_success": {"16,0": [0.0, 1.0, 0.0, 1.0]}}))
+  assert power.main([str(run), "--sims", "500"]) == 0
+  out = capsys.readouterr().out
+  assert "run 16,0 (4 seeds)" in out and len(out.strip().splitlines()) == 2 + 4 + 2
+  with pytest.raises(SystemExit):
+    power.main(["--diff", "1.5"])
+  assert "--diff=1.5: allowed strictly between 0 and 1" in capsys.readouterr().err
+
+
 def test_resume_continues_from_the_checkpoint(tiny_run, tmp_path, capsys):
   """Replace the last checkpoint by one cut short and mark the first evaluation's rows:
   resuming must use checkpoint 1, keep those rows (not restart from scratch) and recompute the
