@@ -32,15 +32,17 @@ def _python(code: str, *args: str, timeout: int = 900) -> str:
   return r.stdout
 
 
-TRAIN_BOTH = """
+TRAIN = """
   import json, sys
   import jax, jax.numpy as jnp, numpy as np
+  import run
+  run.use_compilation_cache()  # as the runner and the other tests (no help on a clean CI)
   import envs
   from envs import brax_bridge  # noqa: F401  (jax compatibility for brax's trainers)
   from brax.training.agents.ppo import train as ppo
   from brax.training.agents.sac import train as sac
 
-  task = sys.argv[1]
+  task, algos = sys.argv[1], sys.argv[2].split(",")
   env = envs.to_brax(envs.make(task, episode_length=20))
   eval_env = envs.to_brax(envs.make(task, episode_length=20, mode="eval"))
   n_goals = len(eval_env.env.eval_goal_names)
@@ -50,6 +52,8 @@ TRAIN_BOTH = """
                               max_replay_size=1024, grad_updates_per_step=1)),
       ("ppo", ppo.train, dict(num_envs=4, batch_size=4, num_minibatches=2, unroll_length=5,
                               num_updates_per_batch=1))):
+    if name not in algos:
+      continue
     evals = []
     make_policy, params, _ = train(
         environment=env, num_timesteps=256, episode_length=20, num_evals=2, seed=0,
@@ -65,13 +69,14 @@ TRAIN_BOTH = """
 """
 
 
-@pytest.mark.parametrize("task", ["pointmaze", "antmaze"])
-def test_brax_sac_and_ppo_train_on_the_adapted_task(task):
+@pytest.mark.parametrize("task,algos", [("antmaze", "sac,ppo"), ("pointmaze", "ppo")])
+def test_brax_trainers_run_on_the_adapted_task(task, algos):
   """A tiny budget of each trainer (256 env steps, 20-step episodes): brax's training loop,
   its evaluator on the eval env (one episode per eval goal) and its policy all run on
-  `envs.to_brax(task)`, and every metric they report is finite."""
-  out = json.loads(_python(TRAIN_BOTH, task).split("RESULT", 1)[1])
-  for name in ("sac", "ppo"):
+  `envs.to_brax(task)`, and every metric they report is finite. (SAC on the point maze runs
+  in the learning test below, through the runner.)"""
+  out = json.loads(_python(TRAIN, task, algos).split("RESULT", 1)[1])
+  for name in algos.split(","):
     r = out[name]
     steps = [s for s, _ in r["evals"]]
     assert steps[0] == 0 and len(steps) == 2 and steps[1] >= 256, (name, steps)
@@ -129,6 +134,9 @@ def test_brax_sac_learns_the_point_mazes_first_goal(tmp_path):
   assert len(rows) == 3, rows
   print("before training:", {k: v for k, v in untrained.items() if k.endswith("_0")},
         "\nafter:", [(r["step"], r["success"], r["final_distance"]) for r in rows])
+  assert all(np.isfinite(v) for v in untrained.values()), untrained
+  losses = ("actor_loss", "critic_loss", "alpha_loss")
+  assert all(np.isfinite(r[k]) for r in rows for k in losses + ("final_distance",)), rows
   assert untrained["eval/episode_success_0"] == 0.0
   assert rows[-1]["success"] >= 0.8, rows
   assert rows[-1]["final_distance"] < 0.5 * n_goals * untrained["eval/episode_final_distance_0"]
