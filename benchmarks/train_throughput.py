@@ -34,7 +34,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import envs  # noqa: E402
-from hirl_jax.train import Hyper, TrainConfig, config_for_algo, make_train  # noqa: E402
+from hirl_jax.train import Hyper, TrainConfig, config_for_algo, make_train, vmap_seeds  # noqa: E402
 
 # Task settings for the benchmark: each task's runner config (experiments/configs/env).
 TASK_CFG = {
@@ -112,16 +112,17 @@ def build(task, algo, sets):
 def run_case(task, algo, seeds, iters, sets):
   env, tr, hyper = build(task, algo, sets)
   keys = jax.random.split(jax.random.PRNGKey(0), seeds)
-  init = jax.jit(jax.vmap(tr.init, in_axes=(0, None)))
+  init = jax.jit(vmap_seeds(tr.init))
   st = init(keys, hyper)
 
   def train_iters(st):
     its = jnp.arange(iters)
-    return jax.lax.scan(jax.vmap(tr.iteration, in_axes=(0, None)), st, its)[0]
+    return jax.lax.scan(vmap_seeds(tr.iteration), st, its)[0]
 
   def updates_only(st):
     def body(s, k):
-      s2, _ = jax.vmap(lambda s, k: tr._update(s, k, tr.cfg.t_init))(s, jax.random.split(k, seeds))
+      s2, _ = vmap_seeds(lambda s, k: tr._update(s, k, tr.cfg.t_init), (0, 0))(
+          s, jax.random.split(k, seeds))
       return s2, None
     return jax.lax.scan(body, st, jax.random.split(jax.random.PRNGKey(1), iters))[0]
 
@@ -144,7 +145,7 @@ def cold_compile(task, algo, seeds, sets):
   env, tr, hyper = build(task, algo, sets)
   keys = jax.random.split(jax.random.PRNGKey(0), seeds)
   t = time.perf_counter()
-  jax.jit(jax.vmap(tr.train, in_axes=(0, None))).lower(keys, hyper).compile()
+  jax.jit(vmap_seeds(tr.train)).lower(keys, hyper).compile()
   return time.perf_counter() - t
 
 

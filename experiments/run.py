@@ -35,7 +35,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from hirl_jax.runs import (build_from_config, from_checkpoint, latest_checkpoint,  # noqa: E402
                            to_checkpoint)
-from hirl_jax.train import QUICK_COMPILE  # noqa: E402
+from hirl_jax.train import QUICK_COMPILE, vmap_seeds  # noqa: E402
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
 GROUPS = ("env", "algo", "schedule")  # config groups: `key=name` picks configs/<key>/<name>.yaml
@@ -358,8 +358,8 @@ def _programs(cfg, trainer):
   if key not in _PROGRAMS:
     options = COMPILE[cfg.compile]
     _PROGRAMS[key] = (trainer,
-                      jax.jit(jax.vmap(trainer.init, in_axes=(0, None)), compiler_options=options),
-                      jax.jit(jax.vmap(trainer.block, in_axes=(0, None)), donate_argnums=0,
+                      jax.jit(vmap_seeds(trainer.init), compiler_options=options),
+                      jax.jit(vmap_seeds(trainer.block), donate_argnums=0,
                               compiler_options=options))
   return _PROGRAMS[key]
 

@@ -3,6 +3,7 @@
     trainer = make_train(envs.make("pointmaze"), TrainConfig(algo="hiro"))
     state, metrics = jax.jit(trainer.train)(key)               # one seed
     state, metrics = jax.jit(jax.vmap(trainer.train))(keys)    # a seed sweep in one program
+    state, metrics = jax.jit(vmap_seeds(trainer.train))(keys)  # the same; 1 seed runs unbatched
 
 Time is organised in *iterations* and *blocks*. One iteration collects `segments_per_iter`
 segments of `c` env steps in every one of `num_envs` environments, adds them to the buffers and
@@ -619,6 +620,29 @@ class Trainer:
     """The whole run: init, then every block. Metrics lead with the block axis."""
     st = self.init(key, hyper)
     return jax.lax.scan(self.block, st, jnp.arange(self.n_blocks))
+
+
+def vmap_seeds(f, in_axes=(0, None)):
+  """`jax.vmap(f, in_axes)` over a leading seed axis, except that one seed runs unbatched: its
+  mapped arguments are squeezed, `f` runs on them and every output gets its axis of 1 back.
+
+  Same maths, same shapes. On the 2-core CPU of docs/schedules.md, XLA ran a vmap of one seed
+  ~15 % slower than the unbatched program (its matmuls become batched dots of one; HIRO on Ant
+  Maze at the paper's schedule, `python benchmarks/seed_vmap.py`). The floats may differ from the
+  vmapped program's in the last bits. `in_axes` entries are 0 (mapped) or None (broadcast)."""
+  if any(ax not in (0, None) for ax in in_axes):
+    raise ValueError(f"vmap_seeds: in_axes={in_axes!r}; allowed entries: 0, None")
+  batched = jax.vmap(f, in_axes=in_axes)
+
+  def g(*args):
+    sizes = {jnp.shape(x)[0] for a, ax in zip(args, in_axes) if ax == 0
+             for x in jax.tree.leaves(a)}
+    if sizes != {1}:
+      return batched(*args)
+    squeezed = [jax.tree.map(lambda x: x[0], a) if ax == 0 else a for a, ax in zip(args, in_axes)]
+    return jax.tree.map(lambda x: jnp.asarray(x)[None], f(*squeezed))
+
+  return g
 
 
 def stack_hypers(hypers: list[Hyper]) -> Hyper:

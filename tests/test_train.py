@@ -17,7 +17,8 @@ from envs.pendulum import Pendulum
 from hirl_jax import hiro
 from hirl_jax.agent import TD3Hyper
 from hirl_jax.buffer import buffer_sample
-from hirl_jax.train import Hyper, TrainConfig, config_for_algo, make_train, stack_hypers
+from hirl_jax.train import (Hyper, TrainConfig, config_for_algo, make_train, stack_hypers,
+                             vmap_seeds)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -101,6 +102,34 @@ def test_vmap_over_seeds_and_hyperparameters_equals_separate_runs(vmapped_tiny):
                zip(jax.tree.leaves(st_v.lo.critic), jax.tree.leaves(init_v.lo.critic)))
            for i in range(2)]
   assert moved[0] > 1e-3 and moved[1] == 0.0, moved
+
+
+def _dot_batch_dims(fn, *args):
+  """Batch dimensions of every dot_general in fn's jaxpr."""
+  eqns = jax.make_jaxpr(fn)(*args).jaxpr.eqns
+  return [e.params["dimension_numbers"][1][0] for e in eqns if e.primitive.name == "dot_general"]
+
+
+def test_vmap_seeds_runs_one_seed_unbatched_and_otherwise_vmaps():
+  """vmap_seeds: with one seed the matmul runs without a batch dimension and the outputs (a
+  pytree) carry the seed axis of 1 with jax.vmap's values; with two seeds it is jax.vmap. The
+  broadcast argument (in_axes None) reaches f as it is; other in_axes are an error."""
+  def f(state, scale):
+    return {"y": jnp.tanh(state["x"] @ state["w"]) * scale, "n": jnp.sum(state["x"])}
+
+  k = jax.random.split(jax.random.PRNGKey(0), 3)
+  for seeds in (1, 2):
+    state = {"x": jax.random.normal(k[0], (seeds, 5, 4)),
+             "w": jax.random.normal(k[1], (seeds, 4, 3))}
+    want = jax.vmap(f, in_axes=(0, None))(state, 2.0)
+    got = jax.jit(vmap_seeds(f))(state, 2.0)
+    assert jax.tree.structure(got) == jax.tree.structure(want)
+    for a, b in zip(jax.tree.leaves(got), jax.tree.leaves(want)):
+      assert a.shape == b.shape
+      np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-6, atol=1e-6)
+    assert _dot_batch_dims(vmap_seeds(f), state, 2.0) == [(() if seeds == 1 else (0,))]
+  with pytest.raises(ValueError, match="in_axes=.*allowed entries: 0, None"):
+    vmap_seeds(f, in_axes=(1, None))
 
 
 def test_sharded_seeds_equal_unsharded(vmapped_tiny, tmp_path):
