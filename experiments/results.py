@@ -48,6 +48,30 @@ def iqm_difference(a, b, n_boot: int = 10000, seed: int = 0) -> dict:
   return {"diff": float(iqm(a) - iqm(b)), "ci95": [float(lo), float(hi)], "p": p}
 
 
+def time_to_success_difference(a, b, budget: int) -> dict:
+  """Time to success compared across seeds: `a`, `b` are per-seed env steps of the first
+  evaluation with success >= the threshold (`first_success`'s "steps"), None where a seed never
+  got there. A seed that got there after `budget` counts as never (both runs are censored at the
+  same step). Never-reached seeds tie with each other and rank after every reached one, so the
+  two-sided Mann-Whitney U test on these values is Gehan's rank test for data censored at one
+  time: unlike final success it tells an early solver from a late one. Returns the seeds that
+  got there, the median steps of those (None if none) and the p-value (1.0 when every value is
+  the same)."""
+  def times(v):
+    return np.array([np.inf if x is None or x > budget else float(x) for x in v])
+
+  ta, tb = times(a), times(b)
+  med = lambda t: float(np.median(t[np.isfinite(t)])) if np.isfinite(t).any() else None
+  both = np.concatenate([ta, tb])
+  same = np.all(both == both[0])
+  # inf is replaced by a value above every reached step: the ranks (and so p) are the same
+  big = budget + 1.0
+  p = 1.0 if same else float(stats.mannwhitneyu(np.minimum(ta, big), np.minimum(tb, big),
+                                                alternative="two-sided").pvalue)
+  return {"reached": [int(np.isfinite(ta).sum()), int(np.isfinite(tb).sum())],
+          "median_steps": [med(ta), med(tb)], "p": p}
+
+
 def seed_model(kind: str, mean: float, sd: float = 0.0):
   """A model of per-seed final success, for power estimates: `draw(rng, shape)`.
   - "solve": each seed solves the goal (1.0) with probability `mean`, else fails (0.0): the

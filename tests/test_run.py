@@ -136,6 +136,28 @@ def test_iqm_difference_on_synthetic_seeds():
   assert results.iqm_difference(a, b)["diff"] == 0.0
 
 
+def test_time_to_success_rank_test_on_known_cases():
+  """results.time_to_success_difference: the same seeds twice give p = 1; all 8 seeds of one run
+  at 10k against none of the other's, or all at 10k against all at 90k (which final success
+  cannot tell apart), give p < 0.001; a success after the budget counts as never; seeds that
+  never got there rank after every seed that did, so 8 early seeds against 8 late ones with 4 of
+  them never is separated too, while interleaved times are not."""
+  early, never = [10_000] * 8, [None] * 8
+  same = results.time_to_success_difference(early, early, 100_000)
+  assert same == {"reached": [8, 8], "median_steps": [10_000.0, 10_000.0], "p": 1.0}
+  assert results.time_to_success_difference(never, never, 100_000)["p"] == 1.0
+  apart = results.time_to_success_difference(early, never, 100_000)
+  assert apart["reached"] == [8, 0] and apart["median_steps"] == [10_000.0, None]
+  assert apart["p"] < 1e-3
+  assert results.time_to_success_difference(early, [90_000] * 8, 100_000)["p"] < 1e-3
+  late = results.time_to_success_difference(early, [90_000] * 8, 50_000)  # censored at 50k
+  assert late["reached"] == [8, 0] and late["p"] == apart["p"]
+  some = [20_000, 30_000, 40_000, 50_000, None, None, None, None]
+  assert results.time_to_success_difference(early, some, 100_000)["p"] < 1e-3
+  odd, even = [10_000 * k for k in range(1, 17, 2)], [10_000 * k for k in range(2, 17, 2)]
+  assert results.time_to_success_difference(odd, even, 200_000)["p"] > 0.5  # interleaved
+
+
 def test_power_of_the_rank_test_on_known_cases(tmp_path, capsys):
   """results.mann_whitney_power and seeds_for_power against known answers: with no difference
   the test fires at about alpha; all-or-nothing seeds at 0.4 against 0.6 need about
