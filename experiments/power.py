@@ -11,6 +11,14 @@ seeds detect that often. The models:
 - "beta", a continuous spread, at sd 0.15 and 0.3;
 - for each RUN folder given (run.py's) and each eval goal: both models with that run's mean
   and sd of final success across seeds as the base.
+
+    python experiments/power.py --pair RUN_A RUN_B [--power 0.8] [--alpha 0.05]
+
+With `--pair`, two pilot runs of one task: per eval goal, the seeds per algorithm that compare.py's
+two rank tests need to detect the difference the pilots show, by bootstrap from the pilots' own
+seeds (results.empirical_model): on final success, and on the steps to the first evaluation at
+>= 0.8 (results.time_to_success_difference, both censored at the shorter run's budget). A pilot
+of 8 seeds gives a rough effect, so the seed counts are rough too.
 """
 
 from __future__ import annotations
@@ -41,6 +49,34 @@ def _cases(runs):
   return cases
 
 
+def _pair(run_a, run_b, a) -> None:
+  summ = []
+  for run in (run_a, run_b):
+    with open(os.path.join(run, "summary.json")) as f:
+      summ.append(json.load(f))
+  budget = min(s["step"] for s in summ)
+  big = budget + 1.0  # never reached: ranks after every reached seed
+  name = lambda r: os.path.basename(os.path.normpath(r))
+  print(f"{name(run_a)} against {name(run_b)}: Mann-Whitney U, two-sided, alpha {a.alpha}, "
+        f"power {a.power}, {a.sims} bootstrap comparisons per point, budget {budget} steps")
+  print(f"{'goal':8} {'final mean':>15} {'seeds (final)':>13} {'reached':>9} "
+        f"{'seeds (time to success)':>23}")
+  for goal in summ[0]["final_success"]:
+    if goal not in summ[1]["final_success"]:
+      continue
+    final = [s["final_success"][goal] for s in summ]
+    times = [np.minimum(results.censored_times(s["first_success"][goal]["steps"], budget), big)
+             for s in summ]
+    cells = []
+    for v in (final, times):
+      n = results.seeds_for_power(results.empirical_model(v[0]), results.empirical_model(v[1]),
+                                  a.power, a.alpha, sims=a.sims)
+      cells.append(str(n) if n else "> 512")
+    reached = "/".join(str(int((t < big).sum())) for t in times)
+    means = "/".join(f"{np.mean(v):.2f}" for v in final)
+    print(f"{goal:8} {means:>15} {cells[0]:>13} {reached:>9} {cells[1]:>23}")
+
+
 def main(argv=None) -> int:
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("runs", nargs="*", help="run folders whose seeds' spread to use")
@@ -49,12 +85,17 @@ def main(argv=None) -> int:
   p.add_argument("--power", type=float, default=0.8)
   p.add_argument("--alpha", type=float, default=0.05)
   p.add_argument("--sims", type=int, default=2000)
+  p.add_argument("--pair", nargs=2, metavar=("RUN_A", "RUN_B"),
+                 help="seeds needed to detect the difference two pilot runs show")
   a = p.parse_args(argv)
   for k in ("diff", "power", "alpha"):
     if not 0.0 < getattr(a, k) < 1.0:
       p.error(f"--{k}={getattr(a, k)}: allowed strictly between 0 and 1")
   if a.seeds < 2:
     p.error(f"--seeds={a.seeds}: allowed 2 or more")
+  if a.pair:
+    _pair(*a.pair, a)
+    return 0
   print(f"Mann-Whitney U, two-sided, alpha {a.alpha}, power {a.power}, {a.sims} simulations "
         f"per point")
   print(f"{'model':6} {'base':>5} {'sd':>5}  {'seeds for +' + format(a.diff, 'g'):>14}  "

@@ -48,6 +48,11 @@ def iqm_difference(a, b, n_boot: int = 10000, seed: int = 0) -> dict:
   return {"diff": float(iqm(a) - iqm(b)), "ci95": [float(lo), float(hi)], "p": p}
 
 
+def censored_times(steps, budget: int) -> np.ndarray:
+  """Steps to success per seed, inf where a seed never got there or got there after `budget`."""
+  return np.array([np.inf if x is None or x > budget else float(x) for x in steps])
+
+
 def time_to_success_difference(a, b, budget: int) -> dict:
   """Time to success compared across seeds: `a`, `b` are per-seed env steps of the first
   evaluation with success >= the threshold (`first_success`'s "steps"), None where a seed never
@@ -57,10 +62,7 @@ def time_to_success_difference(a, b, budget: int) -> dict:
   time: unlike final success it tells an early solver from a late one. Returns the seeds that
   got there, the median steps of those (None if none) and the p-value (1.0 when every value is
   the same)."""
-  def times(v):
-    return np.array([np.inf if x is None or x > budget else float(x) for x in v])
-
-  ta, tb = times(a), times(b)
+  ta, tb = censored_times(a, budget), censored_times(b, budget)
   med = lambda t: float(np.median(t[np.isfinite(t)])) if np.isfinite(t).any() else None
   both = np.concatenate([ta, tb])
   same = np.all(both == both[0])
@@ -88,6 +90,16 @@ def seed_model(kind: str, mean: float, sd: float = 0.0):
     k = mean * (1 - mean) / sd ** 2 - 1
     return lambda rng, shape: rng.beta(mean * k, (1 - mean) * k, shape)
   raise ValueError(f"kind={kind!r}: allowed 'solve', 'beta'")
+
+
+def empirical_model(values):
+  """A model that draws seeds from a pilot run's own per-seed values, with replacement (a
+  bootstrap: the pilot's difference taken as the true one). `values` may be final successes or
+  `time_to_success_difference`'s times (never = a value above the budget)."""
+  v = np.asarray(values, float)
+  if v.size == 0:
+    raise ValueError("empirical_model: no values")
+  return lambda rng, shape: rng.choice(v, size=shape)
 
 
 def mann_whitney_power(draw_a, draw_b, n: int, alpha: float = 0.05, sims: int = 4000,

@@ -182,6 +182,24 @@ def test_power_of_the_rank_test_on_known_cases(tmp_path, capsys):
   assert power.main([str(run), "--sims", "500"]) == 0
   out = capsys.readouterr().out
   assert "run 16,0 (4 seeds)" in out and len(out.strip().splitlines()) == 2 + 4 + 2
+  # --pair: bootstrap from two pilots. 8 seeds all solved at 10k against 8 that never got there:
+  # every draw is the same split, so the count is the n at which that split first gives
+  # p < 0.05 (scipy's tie-corrected normal approximation: 0.19 at 2 against 2, 0.047 at 3), on
+  # both tests. Identical pilots are never told apart.
+  pilots = []
+  for name, steps in (("early", [10_000] * 8), ("never", [None] * 8)):
+    d = tmp_path / name
+    d.mkdir()
+    (d / "summary.json").write_text(json.dumps({
+        "step": 50_000, "final_success": {"g": [1.0 if steps[0] else 0.0] * 8},
+        "first_success": {"g": {"steps": steps, "seconds": [None] * 8}}}))
+    pilots.append(str(d))
+  assert power.main(["--pair", *pilots, "--sims", "200"]) == 0
+  line = capsys.readouterr().out.strip().splitlines()[-1].split()
+  assert line == ["g", "1.00/0.00", "3", "8/0", "3"], line
+  assert power.main(["--pair", pilots[0], pilots[0], "--sims", "200"]) == 0
+  line = capsys.readouterr().out.strip().splitlines()[-1].split()
+  assert line == ["g", "1.00/1.00", ">", "512", "8/8", ">", "512"], line
   with pytest.raises(SystemExit):
     power.main(["--diff", "1.5"])
   assert "--diff=1.5: allowed strictly between 0 and 1" in capsys.readouterr().err
