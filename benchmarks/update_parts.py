@@ -1,0 +1,77 @@
+"""Where the paper schedule's update time goes: each part of HIRO's updates alone, at the
+paper's shapes (batch 100, 300-300 networks, Ant Maze's low level: obs 30 + goal 15, action 8),
+as a FLOP rate against the 1024^3 matmul peak measured in the same run.
+
+    python benchmarks/update_parts.py [--steps 200] [--rounds 3]
+
+Parts: a low-level critic step, an actor step (each `steps` times in one jitted scan), the
+off-policy correction's forward pass alone (10,000 rows: 100 x 10 candidates x 10 steps), and
+the whole correction (candidates, goal sequence, scores, argmax). Prints the best of `rounds`
+per part, in ms per call and in % of the peak.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(__file__))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from hirl_jax import hiro  # noqa: E402
+from hirl_jax.agent import Batch, TD3Hyper, TD3Nets, actor_step, critic_step, td3_init  # noqa: E402
+from train_throughput import matmul_peaks, mlp_flops, timed  # noqa: E402
+
+
+def main():
+  p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  p.add_argument("--steps", type=int, default=200)
+  p.add_argument("--rounds", type=int, default=3)
+  a = p.parse_args()
+  nets, hp, b, n = TD3Nets(45, 8, (-30.0,) * 8, (30.0,) * 8), TD3Hyper(), 100, a.steps
+  st = td3_init(nets, jax.random.PRNGKey(0), hp)
+  o = jax.random.normal(jax.random.PRNGKey(1), (2, b, 45))
+  batch = Batch(obs=o[0], action=jnp.zeros((b, 8)), reward=jnp.zeros(b), next_obs=o[1],
+                discount=jnp.ones(b))
+  keys = jax.random.split(jax.random.PRNGKey(2), n)
+  af, cf = mlp_flops([45, 300, 300, 8]), mlp_flops([53, 300, 300, 1])
+
+  def scan(step):
+    return jax.jit(lambda s: jax.lax.scan(lambda s, k: (step(s, k)[0], None), s, keys)[0])
+
+  pol = lambda x: nets.act(st.actor, x)
+  states = jax.random.normal(jax.random.PRNGKey(4), (b, 11, 30))
+  acts = jax.random.normal(jax.random.PRNGKey(6), (b, 10, 8))
+  x = jax.random.normal(jax.random.PRNGKey(3), (b, 10, 10, 45))
+  dims, lim = np.arange(15), hiro.GOAL_LIMITS_15D
+  reps = 20
+
+  def repeated(f):  # reps calls in one scan, each fed by the last so none is hoisted
+    return jax.jit(lambda: jax.lax.scan(lambda c, k: (c + 1e-9 * f(c, k).sum(), None), 0.0,
+                                        jax.random.split(jax.random.PRNGKey(5), reps))[0])
+
+  parts = [
+      ("low-level critic step", scan(lambda s, k: critic_step(nets, s, batch, k, hp)), (st,),
+       n, b * (af + 8 * cf)),
+      ("actor step", scan(lambda s, k: actor_step(nets, s, batch.obs, hp)), (st,), n,
+       b * (3 * af + 2 * cf)),
+      ("correction: forward pass only", repeated(lambda c, k: pol(x + c)), (), reps,
+       b * 100 * af),
+      ("correction: whole", repeated(lambda c, k: hiro.off_policy_correction(
+          k, jnp.zeros((b, 15)) + c, states, acts, pol, dims, lim)), (), reps, b * 100 * af),
+  ]
+  big, _ = matmul_peaks()
+  print(f"matmul peak (1024^3 f32): {big / 1e9:.1f} GFLOP/s")
+  print(f"{'part':32s} {'ms per call':>11s} {'GFLOP/s':>8s} {'% peak':>6s}")
+  for name, f, args, calls, flops in parts:
+    t = min(timed(f, *args)[0] for _ in range(a.rounds)) / calls
+    print(f"{name:32s} {t * 1e3:11.3f} {flops / t / 1e9:8.1f} {flops / t / big:6.0%}")
+
+
+if __name__ == "__main__":
+  main()
