@@ -55,7 +55,6 @@ def _pair(run_a, run_b, a) -> None:
     with open(os.path.join(run, "summary.json")) as f:
       summ.append(json.load(f))
   budget = min(s["step"] for s in summ)
-  big = budget + 1.0  # never reached: ranks after every reached seed
   name = lambda r: os.path.basename(os.path.normpath(r))
   print(f"{name(run_a)} against {name(run_b)}: Mann-Whitney U, two-sided, alpha {a.alpha}, "
         f"power {a.power}, {a.sims} bootstrap comparisons per point, budget {budget} steps")
@@ -65,14 +64,13 @@ def _pair(run_a, run_b, a) -> None:
     if goal not in summ[1]["final_success"]:
       continue
     final = [s["final_success"][goal] for s in summ]
-    times = [np.minimum(results.censored_times(s["first_success"][goal]["steps"], budget), big)
-             for s in summ]
+    times = [results.censored_times(s["first_success"][goal]["steps"], budget) for s in summ]
     cells = []
     for v in (final, times):
       n = results.seeds_for_power(results.empirical_model(v[0]), results.empirical_model(v[1]),
                                   a.power, a.alpha, sims=a.sims)
       cells.append(str(n) if n else "> 512")
-    reached = "/".join(str(int((t < big).sum())) for t in times)
+    reached = "/".join(str(int((t <= budget).sum())) for t in times)
     means = "/".join(f"{np.mean(v):.2f}" for v in final)
     print(f"{goal:8} {means:>15} {cells[0]:>13} {reached:>9} {cells[1]:>23}")
 

@@ -49,8 +49,9 @@ def iqm_difference(a, b, n_boot: int = 10000, seed: int = 0) -> dict:
 
 
 def censored_times(steps, budget: int) -> np.ndarray:
-  """Steps to success per seed, inf where a seed never got there or got there after `budget`."""
-  return np.array([np.inf if x is None or x > budget else float(x) for x in steps])
+  """Steps to success per seed, budget + 1 where a seed never got there or got there after
+  `budget`: a value that ranks after every seed that did."""
+  return np.array([budget + 1.0 if x is None or x > budget else float(x) for x in steps])
 
 
 def time_to_success_difference(a, b, budget: int) -> dict:
@@ -63,14 +64,12 @@ def time_to_success_difference(a, b, budget: int) -> dict:
   got there, the median steps of those (None if none) and the p-value (1.0 when every value is
   the same)."""
   ta, tb = censored_times(a, budget), censored_times(b, budget)
-  med = lambda t: float(np.median(t[np.isfinite(t)])) if np.isfinite(t).any() else None
+  got = lambda t: t <= budget
+  med = lambda t: float(np.median(t[got(t)])) if got(t).any() else None
   both = np.concatenate([ta, tb])
   same = np.all(both == both[0])
-  # inf is replaced by a value above every reached step: the ranks (and so p) are the same
-  big = budget + 1.0
-  p = 1.0 if same else float(stats.mannwhitneyu(np.minimum(ta, big), np.minimum(tb, big),
-                                                alternative="two-sided").pvalue)
-  return {"reached": [int(np.isfinite(ta).sum()), int(np.isfinite(tb).sum())],
+  p = 1.0 if same else float(stats.mannwhitneyu(ta, tb, alternative="two-sided").pvalue)
+  return {"reached": [int(got(ta).sum()), int(got(tb).sum())],
           "median_steps": [med(ta), med(tb)], "p": p}
 
 
@@ -95,7 +94,7 @@ def seed_model(kind: str, mean: float, sd: float = 0.0):
 def empirical_model(values):
   """A model that draws seeds from a pilot run's own per-seed values, with replacement (a
   bootstrap: the pilot's difference taken as the true one). `values` may be final successes or
-  `time_to_success_difference`'s times (never = a value above the budget)."""
+  `censored_times` (never = budget + 1)."""
   v = np.asarray(values, float)
   if v.size == 0:
     raise ValueError("empirical_model: no values")
