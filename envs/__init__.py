@@ -30,7 +30,7 @@ def brax_wrap(env, episode_length: int = 1000, action_repeat: int = 1, randomiza
 
 def make(name: str, **overrides) -> MazeEnv:
   """The task `name` ("antmaze", "antpush", "antfall", "pointmaze", "pointswitchback",
-  "pointzigzag") with config overrides."""
+  "pointhairpin", "pointzigzag") with config overrides."""
   if name not in TASKS:
     raise ValueError(f"unknown env {name!r}; allowed: {sorted(TASKS)}")
   return MazeEnv(TASKS[name], make_config(TASKS[name], **overrides))

@@ -68,6 +68,12 @@ FALL = _grid("1 1 1 1 / 1 r 0 1 / 1 0 B 1 / 1 -1 -1 1 / 1 0 0 1 / 1 1 1 1")
 # (0, -16) lies 16 behind the start's wall, 80 along the corridor; ZIGZAG's (24, 32) takes four
 # turns, and its (0, 16) lies behind the wall below the start.
 SWITCHBACK = _grid("1 1 1 1 1 1 1 / 1 0 0 0 0 0 1 / 1 1 1 1 1 0 1 / 1 r 0 0 0 0 1 / 1 1 1 1 1 1 1")
+# HAIRPIN is SWITCHBACK two cells wider: its (0, -16) lies 16 behind the start's wall and ~100
+# along the corridor, far enough that a flat agent discounting 0.99 per control step does better
+# pressed into the wall than going round, while a high level discounting 0.99 per subgoal of 10
+# steps goes round (an optimal-planning check: experiments/discount_trap.py).
+HAIRPIN = _grid("1 1 1 1 1 1 1 1 1 / 1 0 0 0 0 0 0 0 1 / 1 1 1 1 1 1 1 0 1 / "
+                "1 r 0 0 0 0 0 0 1 / 1 1 1 1 1 1 1 1 1")
 ZIGZAG = _grid("1 1 1 1 1 1 / 1 r 0 0 0 1 / 1 1 1 1 0 1 / 1 0 0 0 0 1 / 1 0 1 1 1 1 / "
                "1 0 0 0 0 1 / 1 1 1 1 1 1")
 
@@ -90,6 +96,10 @@ TASKS: dict[str, Task] = {
         "pointswitchback", "point", SWITCHBACK,
         train_goal_low=(-4.0, -20.0), train_goal_high=(36.0, 4.0),
         eval_goals=(("32,0", (32.0, 0.0)), ("32,-16", (32.0, -16.0)), ("0,-16", (0.0, -16.0)))),
+    "pointhairpin": Task(
+        "pointhairpin", "point", HAIRPIN,
+        train_goal_low=(-4.0, -20.0), train_goal_high=(52.0, 4.0),
+        eval_goals=(("48,0", (48.0, 0.0)), ("48,-16", (48.0, -16.0)), ("0,-16", (0.0, -16.0)))),
     "pointzigzag": Task(
         "pointzigzag", "point", ZIGZAG,
         train_goal_low=(-4.0, -4.0), train_goal_high=(28.0, 36.0),

@@ -13,7 +13,7 @@ import envs
 import quick
 from envs.tasks import CELL, WALL
 
-LAYOUTS = ["pointswitchback", "pointzigzag"]
+LAYOUTS = ["pointswitchback", "pointhairpin", "pointzigzag"]
 EPISODE = 200
 
 
@@ -83,3 +83,30 @@ def test_layout_builds_resets_in_its_start_cell_and_every_goal_is_reachable(name
   last = task.eval_goals[-1][1]
   end = drive(last, np.array([last], np.float32))
   assert not bool(end.info["success"]) and float(end.info["distance"]) > 10.0
+
+
+def test_only_the_hairpin_makes_the_optimal_flat_agent_give_up_its_last_goal():
+  """experiments/discount_trap.py's optimal walks (a kinematic point, no learning): on
+  pointhairpin's (0, -16) an optimal flat agent (gamma 0.99 per control step) stays at the wall,
+  even moving 15 % faster than the point (more than the grid loses off its axes), while an
+  optimal high level (gamma 0.99 per subgoal of 10 steps) goes round. On pointswitchback, two
+  cells narrower, the flat optimum goes round too, so the check tells the layouts apart."""
+  from discount_trap import optimal_walk, start_costs
+
+  hairpin, switchback = envs.tasks.TASKS["pointhairpin"], envs.tasks.TASKS["pointswitchback"]
+  goal = hairpin.eval_goals[-1][1]
+  assert goal == switchback.eval_goals[-1][1] == (0.0, -16.0)
+  flat, high = 0.99, 0.99 ** 0.1
+  at_wall = optimal_walk(hairpin, goal, flat, EPISODE, h=0.5, speed=1.15)
+  assert 12.0 < at_wall < 13.5  # pressed into the wall below the start: 16 - 4 + radius 0.5
+  assert optimal_walk(hairpin, goal, high, EPISODE, h=0.5) < 1.0
+  assert optimal_walk(switchback, goal, flat, EPISODE, h=0.5) < 1.0
+  # the same from the costs: giving up is optimal on the hairpin, going round costs 0.82x it on
+  # the switchback
+  best, give_up = start_costs(hairpin, goal, flat, h=0.5)
+  assert best == pytest.approx(give_up, rel=1e-6)
+  best, give_up = start_costs(switchback, goal, flat, h=0.5)
+  assert best < 0.9 * give_up
+  # the goals the dense reward leads to: every optimum reaches them
+  for _, g in hairpin.eval_goals[:-1]:
+    assert optimal_walk(hairpin, g, flat, EPISODE, h=0.5) < 1.0

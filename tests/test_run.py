@@ -345,7 +345,8 @@ def test_schedules_compose_and_build_without_compiling():
     assert trainer.n_hi_updates == cfg.steps_per_iter / cfg.c
 
 
-@pytest.mark.parametrize("env", ["antmaze", "pointmaze", "pointswitchback", "pointzigzag"])
+@pytest.mark.parametrize("env", ["antmaze", "pointmaze", "pointswitchback", "pointhairpin",
+                                 "pointzigzag"])
 def test_hirl_phases_scale_with_the_budget(env):
   """hirl_norelabel's window holds one phase of high transitions (t_student / c) at each env's
   budget, and several whole phases fit the env's default budget."""
