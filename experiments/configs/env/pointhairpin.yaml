@@ -4,8 +4,8 @@
 # corridor: an optimal flat agent discounting 0.99 per control step stays pressed into the wall,
 # an optimal high level discounting 0.99 per subgoal goes round
 # (`python experiments/discount_trap.py`). Training settings are pointswitchback's: 200-step
-# episodes (the corridor is ~100 long; the point moves at most 1 per control step). Whether HIRO
-# learns to go round, and flat TD3 does not, is not yet measured.
+# episodes (the corridor is ~100 long; the point moves at most 1 per control step). HIRO, 8
+# seeds, had not touched (0, -16) by 516k steps (docs/results/point/README.md); TD3 not yet run.
 env: pointhairpin
 steps: 150000
 eval_every: 6000
