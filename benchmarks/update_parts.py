@@ -2,12 +2,14 @@
 paper's shapes (batch 100, 300-300 networks, Ant Maze's low level: obs 30 + goal 15, action 8),
 as a FLOP rate against the 1024^3 matmul peak measured in the same run.
 
-    python benchmarks/update_parts.py [--steps 200] [--rounds 3]
+    python benchmarks/update_parts.py [--steps 200] [--rounds 5]
 
 Parts: a low-level critic step, an actor step (each `steps` times in one jitted scan), the
-off-policy correction's forward pass alone (10,000 rows: 100 x 10 candidates x 10 steps), and
-the whole correction (candidates, goal sequence, scores, argmax). Prints the best of `rounds`
-per part, in ms per call and in % of the peak.
+off-policy correction's forward pass alone (10,000 rows: 100 x 10 candidates x 10 steps),
+the same forward pass on the correction's own inputs (its candidates' goal sequences and low-level
+inputs built first), and the whole correction (candidates, goal sequence, scores, argmax). The
+rounds alternate between the parts, so the machine's drift falls on all of them alike; prints
+each part's median and range over the rounds, in ms per call, and the median in % of the peak.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from train_throughput import matmul_peaks, mlp_flops, timed  # noqa: E402
 def main():
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("--steps", type=int, default=200)
-  p.add_argument("--rounds", type=int, default=3)
+  p.add_argument("--rounds", type=int, default=5)
   a = p.parse_args()
   nets, hp, b, n = TD3Nets(45, 8, (-30.0,) * 8, (30.0,) * 8), TD3Hyper(), 100, a.steps
   st = td3_init(nets, jax.random.PRNGKey(0), hp)
@@ -51,6 +53,13 @@ def main():
   dims, lim = np.arange(15), hiro.GOAL_LIMITS_15D
   reps = 20
 
+  def correction_inputs(c, k):  # what correction_scores feeds the low-level policy
+    cands = hiro.correction_candidates(k, jnp.zeros((b, 15)) + c, states[:, 0], states[:, -1],
+                                       dims, lim)
+    goals = hiro.goal_sequence(cands, states[:, None, :-1], dims)
+    s = jnp.broadcast_to(states[:, None, :-1], goals.shape[:-1] + states.shape[-1:])
+    return hiro.low_level_input(s, goals)
+
   def repeated(f):  # reps calls in one scan, each fed by the last so none is hoisted
     return jax.jit(lambda: jax.lax.scan(lambda c, k: (c + 1e-9 * f(c, k).sum(), None), 0.0,
                                         jax.random.split(jax.random.PRNGKey(5), reps))[0])
@@ -62,15 +71,24 @@ def main():
        b * (3 * af + 2 * cf)),
       ("correction: forward pass only", repeated(lambda c, k: pol(x + c)), (), reps,
        b * 100 * af),
+      ("correction: forward on its inputs", repeated(lambda c, k: pol(correction_inputs(c, k))),
+       (), reps, b * 100 * af),
       ("correction: whole", repeated(lambda c, k: hiro.off_policy_correction(
           k, jnp.zeros((b, 15)) + c, states, acts, pol, dims, lim)), (), reps, b * 100 * af),
   ]
   big, _ = matmul_peaks()
-  print(f"matmul peak (1024^3 f32): {big / 1e9:.1f} GFLOP/s")
-  print(f"{'part':32s} {'ms per call':>11s} {'GFLOP/s':>8s} {'% peak':>6s}")
-  for name, f, args, calls, flops in parts:
-    t = min(timed(f, *args)[0] for _ in range(a.rounds)) / calls
-    print(f"{name:32s} {t * 1e3:11.3f} {flops / t / 1e9:8.1f} {flops / t / big:6.0%}")
+  times = {name: [] for name, *_ in parts}
+  for _ in range(a.rounds):
+    for name, f, args, calls, _ in parts:
+      times[name].append(timed(f, *args)[0] / calls)
+  print(f"matmul peak (1024^3 f32): {big / 1e9:.1f} GFLOP/s; "
+        f"median of {a.rounds} alternating rounds")
+  print(f"{'part':34s} {'ms per call':>11s} {'(range)':>15s} {'GFLOP/s':>8s} {'% peak':>6s}")
+  for name, _, _, _, flops in parts:
+    t = float(np.median(times[name]))
+    lo, hi = min(times[name]) * 1e3, max(times[name]) * 1e3
+    print(f"{name:34s} {t * 1e3:11.3f} {f'({lo:.2f}-{hi:.2f})':>15s} {flops / t / 1e9:8.1f} "
+          f"{flops / t / big:6.0%}")
 
 
 if __name__ == "__main__":
