@@ -56,9 +56,7 @@ def main():
   def correction_inputs(c, k):  # what correction_scores feeds the low-level policy
     cands = hiro.correction_candidates(k, jnp.zeros((b, 15)) + c, states[:, 0], states[:, -1],
                                        dims, lim)
-    goals = hiro.goal_sequence(cands, states[:, None, :-1], dims)
-    s = jnp.broadcast_to(states[:, None, :-1], goals.shape[:-1] + states.shape[-1:])
-    return hiro.low_level_input(s, goals)
+    return hiro.correction_inputs(cands, states[:, :-1], dims)
 
   def repeated(f):  # reps calls in one scan, each fed by the last so none is hoisted
     return jax.jit(lambda: jax.lax.scan(lambda c, k: (c + 1e-9 * f(c, k).sum(), None), 0.0,

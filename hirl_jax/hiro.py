@@ -64,6 +64,14 @@ def correction_candidates(key: jax.Array, g_orig: jax.Array, s_first: jax.Array,
   return jnp.clip(cands, -lim, lim)
 
 
+def correction_inputs(candidates: jax.Array, states: jax.Array, dims) -> jax.Array:
+  """The low-level inputs under every candidate: candidates (B, K, G), states (B, c, obs) =
+  s_t..s_{t+c-1} -> (B, K, c, obs + G), each candidate carried along by the goal transition."""
+  goals = goal_sequence(candidates, states[:, None], dims)  # (B, K, c, G)
+  s = jnp.broadcast_to(states[:, None], goals.shape[:-1] + states.shape[-1:])
+  return low_level_input(s, goals)
+
+
 def correction_scores(candidates: jax.Array, states: jax.Array, actions: jax.Array,
                       low_policy: Callable[[jax.Array], jax.Array], dims) -> jax.Array:
   """log-likelihood proxy -1/2 sum_i ||a_i - pi_lo(s_i, g~_i)||^2 for every candidate.
@@ -71,9 +79,7 @@ def correction_scores(candidates: jax.Array, states: jax.Array, actions: jax.Arr
   candidates (B, K, G); states (B, c, obs) = s_t..s_{t+c-1}; actions (B, c, A). All
   B x K x c low-level actions come from ONE batched call of `low_policy` on (B, K, c, obs + G).
   """
-  goals = goal_sequence(candidates, states[:, None], dims)  # (B, K, c, G)
-  s = jnp.broadcast_to(states[:, None], goals.shape[:-1] + states.shape[-1:])
-  pred = low_policy(low_level_input(s, goals))  # (B, K, c, A)
+  pred = low_policy(correction_inputs(candidates, states, dims))  # (B, K, c, A)
   return -0.5 * jnp.sum(jnp.square(actions[:, None] - pred), axis=(-1, -2))
 
 
