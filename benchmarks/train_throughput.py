@@ -7,7 +7,8 @@ cold compile time and peak memory.
 For each task and seed count it times `iters` training iterations (collection and every update
 the paper's schedule owes, no evaluation) inside one jitted scan, then the updates alone, and
 counts the updates' matmul FLOPs analytically (forward 2 m n k; a backward pass twice that, or
-once when only the input gradient is needed). The peer figures, measured in the same run:
+once when only the input gradient is needed; the correction's first layer as it runs, shared
+across candidates and steps unless `--set shared_first_layer=false`). The peer figures, measured in the same run:
 a 1024^3 f32 matmul (the machine's practical peak), the same-shape matmul chain the updates
 run (batch 100 through 300 x 300 layers), and --seeds 10 against 10 x 1 seed.
 `--rss` reruns each case in a fresh process and reports its peak RSS. Each algorithm after the
@@ -64,8 +65,14 @@ def update_flops(tr) -> float:
   total = lo
   if cfg.hierarchical:
     hi, _ = level(tr.hi_nets, tr.n_hi_updates)
-    relabel = tr.n_hi_updates * b * 10 * cfg.c * a_lo if cfg.relabel else 0
-    total += hi + relabel
+    n = tr.lo_nets
+    rows, k = b * 10 * cfg.c, 10  # the correction's forward pass: 10 candidates x c steps
+    if cfg.shared_first_layer:  # first layer on b c per-step rows and b k per-candidate rows
+      first = 2 * n.hidden[0] * (b * cfg.c * n.obs_size + b * k * len(tr.dims))
+      one = first + rows * mlp_flops([*n.hidden, n.action_size])
+    else:
+      one = rows * a_lo
+    total += hi + (tr.n_hi_updates * one if cfg.relabel else 0)
   return float(total)
 
 

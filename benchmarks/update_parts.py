@@ -7,7 +7,10 @@ as a FLOP rate against the 1024^3 matmul peak measured in the same run.
 Parts: a low-level critic step, an actor step (each `steps` times in one jitted scan), the
 off-policy correction's forward pass alone (10,000 rows: 100 x 10 candidates x 10 steps),
 the same forward pass on the correction's own inputs (its candidates' goal sequences and low-level
-inputs built first), and the whole correction (candidates, goal sequence, scores, argmax). The
+inputs built first), the whole correction (candidates, goal sequence, scores, argmax), and the
+whole correction with its first layer built from per-step and per-candidate parts
+(`hiro.FirstLayerSplit`, the trainer's `shared_first_layer`; its GFLOP/s column still counts the
+materialised forward pass's FLOPs, so it reads as the rate of the same work). The
 rounds alternate between the parts, so the machine's drift falls on all of them alike; prints
 each part's median and range over the rounds, in ms per call, and the median in % of the peak.
 """
@@ -73,6 +76,9 @@ def main():
        (), reps, b * 100 * af),
       ("correction: whole", repeated(lambda c, k: hiro.off_policy_correction(
           k, jnp.zeros((b, 15)) + c, states, acts, pol, dims, lim)), (), reps, b * 100 * af),
+      ("correction: whole, shared layer 1", repeated(lambda c, k: hiro.off_policy_correction(
+          k, jnp.zeros((b, 15)) + c, states, acts, nets.act_split(st.actor), dims, lim)), (),
+       reps, b * 100 * af),
   ]
   big, _ = matmul_peaks()
   times = {name: [] for name, *_ in parts}

@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from hirl_jax import td3
+from hirl_jax import hiro, td3
 
 
 @struct.dataclass
@@ -74,6 +74,13 @@ class TD3Nets:
   def act(self, actor_params, obs: jax.Array) -> jax.Array:
     """The deterministic policy pi(obs), any leading batch shape."""
     return self.actor.apply(actor_params, obs, self.lo, self.hi)
+
+  def act_split(self, actor_params) -> hiro.FirstLayerSplit:
+    """pi(obs) as its first layer and the rest (`hiro.FirstLayerSplit`), for callers that
+    build the first layer's pre-activation from parts (HIRO's correction)."""
+    kernel, bias = td3.actor_first_layer(actor_params)
+    rest = lambda pre: td3.actor_after_first_layer(self.actor, actor_params, pre, self.lo, self.hi)
+    return hiro.FirstLayerSplit(kernel, bias, rest)
 
   def q(self, critic_params, obs, action):
     return self.critic.apply(critic_params, obs, action)

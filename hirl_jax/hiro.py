@@ -6,7 +6,7 @@ A goal lives on `dims` of the low-level state: qpos[0:15] by default, or x, y (x
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -37,9 +37,23 @@ def intrinsic_reward(s: jax.Array, g: jax.Array, s_next: jax.Array, dims) -> jax
   return -jnp.linalg.norm(goal_transition(s, g, s_next, dims), axis=-1)
 
 
+def low_level_state(s: jax.Array) -> jax.Array:
+  """The state part of the low level's input: the state with its own x, y zeroed."""
+  return s.at[..., :2].set(0.0)
+
+
 def low_level_input(s: jax.Array, g: jax.Array) -> jax.Array:
   """The low level sees its state with its own x, y zeroed, and the subgoal."""
-  return jnp.concatenate([s.at[..., :2].set(0.0), g], axis=-1)
+  return jnp.concatenate([low_level_state(s), g], axis=-1)
+
+
+class FirstLayerSplit(NamedTuple):
+  """A low-level policy given as its first layer and the rest: pi(x) = rest(x @ kernel + bias)
+  (`TD3Nets.act_split`). kernel: (obs + G, H); bias: (H,); rest: (..., H) -> (..., A)."""
+
+  kernel: jax.Array
+  bias: jax.Array
+  rest: Callable[[jax.Array], jax.Array]
 
 
 def goal_sequence(g0: jax.Array, states: jax.Array, dims) -> jax.Array:
@@ -72,21 +86,43 @@ def correction_inputs(candidates: jax.Array, states: jax.Array, dims) -> jax.Arr
   return low_level_input(s, goals)
 
 
+def correction_first_layer(candidates: jax.Array, states: jax.Array, split: FirstLayerSplit,
+                           dims) -> jax.Array:
+  """The low-level policy's first-layer pre-activation on `correction_inputs(candidates,
+  states, dims)`, without building those inputs. The input under candidate g~ at step i is
+  [s_i', g~ + s_t - s_i] (s' with x, y zeroed; goal dims), so with kernel = [W_s; W_g]:
+      pre = (s_i' W_s + (s_t - s_i) W_g + bias)  +  g~ W_g
+  a (B, c, H) part per step plus a (B, K, H) part per candidate: the first layer's matmuls shrink
+  from B K c rows to B c + B K. The same function up to float rounding. -> (B, K, c, H)."""
+  n_obs = states.shape[-1]
+  w_s, w_g = split.kernel[:n_obs], split.kernel[n_obs:]
+  s = states[..., dims]
+  per_step = low_level_state(states) @ w_s + (s[:, :1] - s) @ w_g + split.bias  # (B, c, H)
+  per_cand = candidates @ w_g  # (B, K, H)
+  return per_step[:, None] + per_cand[:, :, None]
+
+
 def correction_scores(candidates: jax.Array, states: jax.Array, actions: jax.Array,
-                      low_policy: Callable[[jax.Array], jax.Array], dims) -> jax.Array:
+                      low_policy: Callable[[jax.Array], jax.Array] | FirstLayerSplit,
+                      dims) -> jax.Array:
   """log-likelihood proxy -1/2 sum_i ||a_i - pi_lo(s_i, g~_i)||^2 for every candidate.
 
   candidates (B, K, G); states (B, c, obs) = s_t..s_{t+c-1}; actions (B, c, A). All
-  B x K x c low-level actions come from ONE batched call of `low_policy` on (B, K, c, obs + G).
+  B x K x c low-level actions come from ONE batched call of `low_policy` on (B, K, c, obs + G);
+  a `FirstLayerSplit` policy gets its first layer from `correction_first_layer` instead.
   """
-  pred = low_policy(correction_inputs(candidates, states, dims))  # (B, K, c, A)
+  if isinstance(low_policy, FirstLayerSplit):
+    pred = low_policy.rest(correction_first_layer(candidates, states, low_policy, dims))
+  else:
+    pred = low_policy(correction_inputs(candidates, states, dims))  # (B, K, c, A)
   return -0.5 * jnp.sum(jnp.square(actions[:, None] - pred), axis=(-1, -2))
 
 
 def off_policy_correction(key: jax.Array, g_orig: jax.Array, states: jax.Array,
                           actions: jax.Array, low_policy, dims, limits) -> jax.Array:
   """Relabels a batch of high-level actions (SPEC §2): the candidate goal that best explains the
-  stored low-level actions under the current low-level policy.
+  stored low-level actions under the current low-level policy (a callable on low-level inputs,
+  or a `FirstLayerSplit`: see `correction_scores`).
 
   states: (B, c + 1, obs) = s_t..s_{t+c}; actions: (B, c, A); g_orig: (B, G) -> (B, G).
   """

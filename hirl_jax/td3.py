@@ -36,6 +36,25 @@ class Actor(nn.Module):
     return low + (a + 1.0) * 0.5 * (high - low)
 
 
+def actor_first_layer(params) -> tuple[jax.Array, jax.Array]:
+  """The actor's first layer (kernel (in, hidden[0]), bias (hidden[0],)): `Actor.apply` computes
+  its pre-activation as x @ kernel + bias."""
+  d = params["params"]["MLP_0"]["Dense_0"]
+  return d["kernel"], d["bias"]
+
+
+def actor_after_first_layer(actor: Actor, params, pre: jax.Array, low, high) -> jax.Array:
+  """`actor.apply(params, x, low, high)` from the first layer's pre-activation pre = x @ kernel +
+  bias (`actor_first_layer`) instead of x: the same function, the later layers the same ops. A
+  caller whose inputs are sums of broadcast parts can so build `pre` from the parts' products."""
+  p = params["params"]["MLP_0"]
+  x, n = nn.relu(pre), len(actor.hidden)
+  for i in range(1, n):
+    x = nn.relu(nn.Dense(actor.hidden[i]).apply({"params": p[f"Dense_{i}"]}, x))
+  a = jnp.tanh(nn.Dense(actor.action_size).apply({"params": p[f"Dense_{n}"]}, x))
+  return low + (a + 1.0) * 0.5 * (high - low)
+
+
 class TwinCritic(nn.Module):
   """Q1(s, a), Q2(s, a): two independent MLPs on [s, a]. With `bound` = H the outputs are
   -H sigmoid(f), i.e. in [-H, 0] (HAC's bounded critic).

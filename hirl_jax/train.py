@@ -69,6 +69,8 @@ class TrainConfig:
   recent_window: int = 10_000  # hirl_norelabel: the student samples the newest high transitions
   merge_targets: bool = True  # eq. 10-11 merge applied to the target networks as well
   fused_critics: bool = False  # twin critics as one stacked network (same maths; td3.TwinCritic)
+  shared_first_layer: bool = True  # the correction's first layer from per-step and per-candidate
+  # parts, not from 100x10x10 built inputs (same maths up to rounding; hiro.correction_first_layer)
 
   @property
   def hierarchical(self) -> bool:
@@ -326,7 +328,8 @@ class Trainer:
     under the current low-level policy."""
     g = rows["g"]
     if self.cfg.relabel:
-      policy = lambda x: self.lo_nets.act(st.lo.actor, x)
+      policy = (self.lo_nets.act_split(st.lo.actor) if self.cfg.shared_first_layer
+                else (lambda x: self.lo_nets.act(st.lo.actor, x)))
       g = hiro.off_policy_correction(key, g, rows["states"], rows["actions"], policy, self.dims,
                                      self.limits)
     tg = rows["tg"]

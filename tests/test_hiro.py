@@ -107,3 +107,35 @@ def test_correction_uses_one_batched_policy_call():
   jax.jit(lambda st: hiro.off_policy_correction(
       jax.random.PRNGKey(0), jnp.zeros((4, 2)), st, jnp.zeros((4, 10, 2)), pi, DIMS, LIM))(states)
   assert calls == [(4, 10, 10, 5)]  # batch x candidates x steps, once
+
+
+def test_shared_first_layer_scores_and_relabels_as_the_built_inputs():
+  """`FirstLayerSplit` (the trainer's `shared_first_layer`): per-step plus per-candidate parts of
+  the first layer give the scores and the relabeled goals of the materialised (B, K, c, obs + G)
+  inputs, on a real 300-300 actor with 15-D goals, states far from zero and a goal dim (0) that
+  the low level's input zeroes in its state part."""
+  from hirl_jax.agent import TD3Hyper, TD3Nets, td3_init
+  nets = TD3Nets(45, 8, (-30.0,) * 8, (30.0,) * 8)
+  actor = td3_init(nets, jax.random.PRNGKey(0), TD3Hyper()).actor
+  dims, lim = np.arange(15), hiro.GOAL_LIMITS_15D
+  k = jax.random.split(jax.random.PRNGKey(1), 4)
+  states = 5.0 + 3.0 * jax.random.normal(k[0], (64, 11, 30))
+  actions = 30.0 * jnp.tanh(jax.random.normal(k[1], (64, 10, 8)))
+  g = jax.random.normal(k[2], (64, 15)) * lim
+  cands = hiro.correction_candidates(k[3], g, states[:, 0], states[:, -1], dims, lim)
+  built = lambda x: nets.act(actor, x)
+  split = nets.act_split(actor)
+  want = hiro.correction_scores(cands, states[:, :-1], actions, built, dims)
+  got = hiro.correction_scores(cands, states[:, :-1], actions, split, dims)
+  np.testing.assert_allclose(got, want, rtol=2e-6)
+  assert float(jnp.std(want)) > 100.0  # the candidates' scores differ: the check has teeth
+  # the first layer itself, against the built inputs times the kernel
+  pre = hiro.correction_first_layer(cands, states[:, :-1], split, dims)
+  ref = hiro.correction_inputs(cands, states[:, :-1], dims) @ split.kernel + split.bias
+  np.testing.assert_allclose(pre, ref, rtol=1e-5, atol=1e-4)
+  np.testing.assert_allclose(split.rest(ref), built(hiro.correction_inputs(cands, states[:, :-1],
+                                                                            dims)), rtol=1e-5,
+                             atol=1e-4)
+  np.testing.assert_array_equal(
+      hiro.off_policy_correction(k[3], g, states, actions, split, dims, lim),
+      hiro.off_policy_correction(k[3], g, states, actions, built, dims, lim))

@@ -45,11 +45,11 @@ def test_td3_learns_pendulum():
   assert ret[-3:].max() > -200 and ret[-3:].mean() > -300, ret
 
 
-def _tiny(algo="hiro", total_steps=1_600):
+def _tiny(algo="hiro", total_steps=1_600, **overrides):
   env = point_env()
   cfg = config_for_algo(algo, total_steps=total_steps, eval_every=800, warmup_steps=400,
                         eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
-                        hidden_hi=(32, 32), num_envs=2, update_ratio=0.5)
+                        hidden_hi=(32, 32), num_envs=2, update_ratio=0.5, **overrides)
   return make_train(env, cfg)
 
 
@@ -173,11 +173,16 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   np.testing.assert_array_equal(np.asarray(b_off.action), np.asarray(rows["g"]))
   b_on = on.high_batch(st, rows, jax.random.PRNGKey(6))
   assert not np.allclose(np.asarray(b_on.action), np.asarray(rows["g"]))
-  # ... to exactly HIRO's correction of these rows under the current low-level actor
+  # ... to exactly HIRO's correction of these rows under the current low-level actor, with the
+  # first layer shared (the default) or on the built inputs (shared_first_layer=False)
+  assert on.cfg.shared_first_layer
   policy = lambda x: on.lo_nets.act(st.lo.actor, x)
   want = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"], rows["states"],
                                     rows["actions"], policy, on.dims, on.limits)
   np.testing.assert_allclose(np.asarray(b_on.action), np.asarray(want), rtol=1e-6, atol=1e-6)
+  built = _tiny("hiro", total_steps=800, shared_first_layer=False)
+  b_built = built.high_batch(st, rows, jax.random.PRNGKey(6))
+  np.testing.assert_allclose(np.asarray(b_built.action), np.asarray(want), rtol=1e-6, atol=1e-6)
   # the high-level transition: s_t and s_{t+c} with the task goal, reward 0.1 x sum of rewards
   np.testing.assert_array_equal(np.asarray(b_on.obs[:, :5]), np.asarray(rows["states"][:, 0]))
   np.testing.assert_array_equal(np.asarray(b_on.next_obs[:, :5]),

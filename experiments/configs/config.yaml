@@ -36,6 +36,8 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   segments_per_iter: 2
   relabel: true
   fused_critics: false  # twin critics as one stacked network: same maths (benchmarks/critic_layout.py)
+  shared_first_layer: true  # the correction's first layer from per-step and per-candidate parts:
+                           # same maths up to rounding (benchmarks/update_parts.py)
   # HiRL (docs/hirl-defaults.md)
   t_init: 200000
   t_student: 100000

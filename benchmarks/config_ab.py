@@ -1,0 +1,56 @@
+"""Does a TrainConfig setting speed up training? Alternating A/B rounds in fresh processes.
+
+    python benchmarks/config_ab.py --variant shared_first_layer=false [--variant "k=v;k2=v2" ...]
+        [--rounds 3] [--task antmaze] [--algo hiro] [--iters 20] [--set key=value ...]
+
+Each case is `train_throughput.py --case` (iterations of collection and every update at the
+paper's schedule, 1 seed, no evaluation) in a fresh process: the baseline with only the `--set`
+values, each variant with its own `k=v` pairs (`;`-separated) on top. The rounds alternate
+between the cases, so the machine's drift falls on all of them alike. Prints each round's env
+steps/s and, per case, the median and the median of its per-round ratio to the baseline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+
+sys.path.insert(0, os.path.dirname(__file__))
+
+from xla_flags import one_case  # noqa: E402
+
+
+def main():
+  p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  p.add_argument("--variant", action="append", required=True,
+                 help="TrainConfig field=json value pairs, ';'-separated")
+  p.add_argument("--rounds", type=int, default=3)
+  p.add_argument("--task", default="antmaze")
+  p.add_argument("--algo", default="hiro")
+  p.add_argument("--iters", type=int, default=20)
+  p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value, all cases")
+  a = p.parse_args()
+  cases = {"(baseline)": a.set}
+  for v in a.variant:
+    pairs = [s.strip() for s in v.split(";") if s.strip()]
+    bad = [s for s in pairs if "=" not in s]
+    if bad:
+      p.error(f"--variant {v!r}: {bad[0]!r} is not field=value")
+    cases[v] = a.set + pairs
+  sps = {c: [] for c in cases}
+  for r in range(a.rounds):
+    for c, sets in cases.items():
+      sps[c].append(one_case(a.task, a.algo, "", sets, a.iters))
+      print(f"round {r + 1} {c:50s} {sps[c][-1]:7.1f} env steps/s", flush=True)
+  base = sps["(baseline)"]
+  print(f"\n{a.task} {a.algo}, 1 seed, sets {a.set or 'none'}, median of {a.rounds} alternating rounds")
+  print(f"{'case':50s} {'env steps/s':>11s} {'x baseline':>10s}")
+  for c in cases:
+    ratio = statistics.median(x / b for x, b in zip(sps[c], base))
+    print(f"{c:50s} {statistics.median(sps[c]):11.1f} {ratio:10.2f}")
+
+
+if __name__ == "__main__":
+  main()
