@@ -10,7 +10,8 @@ such evaluation. With two or more runs it then prints, per eval goal, each other
 first: the difference in IQM final and best success (first minus other) with a bootstrap 95 %
 CI and the Mann-Whitney U test's p-value across seeds, and the time to success compared by a
 rank test (`results.time_to_success_difference`: seeds that never reached 0.8 rank last, both
-runs censored at the shorter one's last evaluation).
+runs censored at the shorter one's last evaluation) and by Fisher's exact test on the counts
+of seeds that got there.
 """
 
 import argparse
@@ -92,7 +93,7 @@ def main(argv):
       print("(fewer than 5 seeds in a run: its bootstrap CI understates the uncertainty; "
             "the rank test's p is the figure to read, and with 2 seeds against 2 it is never small)")
     print(f"{'run':34s} {'goal':8s} {'final diff':>10s} {'95% CI':>13s} {'p':>6s} "
-          f"{'best diff':>9s} {'95% CI':>13s} {'p':>6s} {'reached':>9s} {'p':>6s}")
+          f"{'best diff':>9s} {'95% CI':>13s} {'p':>6s} {'reached':>9s} {'p':>6s} {'Fisher p':>8s}")
     for label, s in zip(labels[1:], summaries[1:]):
       for g in s["final_success"]:
         if g not in summaries[0]["final_success"]:
@@ -105,11 +106,12 @@ def main(argv):
         t = results.time_to_success_difference(summaries[0]["first_success"][g]["steps"],
                                                 s["first_success"][g]["steps"], budget)
         n0, n1 = t["reached"]
-        cells.append(f"{n0}/{summaries[0]['seeds']}:{n1}/{s['seeds']} {t['p']:6.3f}")
-        print(f"{label:34s} {g:8s} {cells[0]:>31s} {cells[1]:>30s} {cells[2]:>16s}")
+        cells.append(f"{n0}/{summaries[0]['seeds']}:{n1}/{s['seeds']} {t['p']:6.3f} "
+                     f"{t['fisher_p']:8.3f}")
+        print(f"{label:34s} {g:8s} {cells[0]:>31s} {cells[1]:>30s} {cells[2]:>25s}")
     print("reached, p: seeds of the first run and of this one with success >= 0.8 by the "
           "shorter run's last evaluation, and the rank test's p on the steps to get there "
-          "(never = last)")
+          "(never = last); Fisher p: Fisher's exact test on those counts alone")
   print(f"figures in {os.path.abspath(a.out)}/")
   return 0
 

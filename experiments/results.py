@@ -61,16 +61,18 @@ def time_to_success_difference(a, b, budget: int) -> dict:
   same step). Never-reached seeds tie with each other and rank after every reached one, so the
   two-sided Mann-Whitney U test on these values is Gehan's rank test for data censored at one
   time: unlike final success it tells an early solver from a late one. Returns the seeds that
-  got there, the median steps of those (None if none) and the p-value (1.0 when every value is
-  the same)."""
+  got there, the median steps of those (None if none), the p-value (1.0 when every value is
+  the same) and `fisher_p`: Fisher's exact test, two-sided, on the counts alone (reached or not
+  by `budget`), which ignores when."""
   ta, tb = censored_times(a, budget), censored_times(b, budget)
   got = lambda t: t <= budget
   med = lambda t: float(np.median(t[got(t)])) if got(t).any() else None
   both = np.concatenate([ta, tb])
   same = np.all(both == both[0])
   p = 1.0 if same else float(stats.mannwhitneyu(ta, tb, alternative="two-sided").pvalue)
-  return {"reached": [int(got(ta).sum()), int(got(tb).sum())],
-          "median_steps": [med(ta), med(tb)], "p": p}
+  ra, rb = int(got(ta).sum()), int(got(tb).sum())
+  fisher = float(stats.fisher_exact([[ra, len(ta) - ra], [rb, len(tb) - rb]]).pvalue)
+  return {"reached": [ra, rb], "median_steps": [med(ta), med(tb)], "p": p, "fisher_p": fisher}
 
 
 def seed_model(kind: str, mean: float, sd: float = 0.0):

@@ -144,7 +144,8 @@ def test_time_to_success_rank_test_on_known_cases():
   them never is separated too, while interleaved times are not."""
   early, never = [10_000] * 8, [None] * 8
   same = results.time_to_success_difference(early, early, 100_000)
-  assert same == {"reached": [8, 8], "median_steps": [10_000.0, 10_000.0], "p": 1.0}
+  assert same == {"reached": [8, 8], "median_steps": [10_000.0, 10_000.0], "p": 1.0,
+                  "fisher_p": 1.0}
   assert results.time_to_success_difference(never, never, 100_000)["p"] == 1.0
   apart = results.time_to_success_difference(early, never, 100_000)
   assert apart["reached"] == [8, 0] and apart["median_steps"] == [10_000.0, None]
@@ -156,6 +157,16 @@ def test_time_to_success_rank_test_on_known_cases():
   assert results.time_to_success_difference(early, some, 100_000)["p"] < 1e-3
   odd, even = [10_000 * k for k in range(1, 17, 2)], [10_000 * k for k in range(2, 17, 2)]
   assert results.time_to_success_difference(odd, even, 200_000)["p"] > 0.5  # interleaved
+  # Fisher's exact test on the counts, by hand: 3 of 8 against 0 of 8 is p = 0.2 (the tables
+  # with 3 reached in all as or less likely: 3:0 and 0:3, each C(8,3)/C(16,3) = 0.1); 6 of 16
+  # against 0 of 16 is 2 C(16,6)/C(32,6) = 0.0177; 8 of 8 against 0 of 8 is 2/C(16,8)
+  three = [200_000, 300_000, 500_000] + [None] * 5
+  assert results.time_to_success_difference(three, never, 600_000)["fisher_p"] == pytest.approx(0.2)
+  six = [100_000] * 6 + [None] * 10
+  assert results.time_to_success_difference(six, [None] * 16, 600_000)["fisher_p"] == (
+      pytest.approx(2 * 8008 / 906192))
+  assert apart["fisher_p"] == pytest.approx(2 / 12870)
+  assert late["fisher_p"] == apart["fisher_p"]  # counts by the budget: a late success is never
 
 
 def test_power_of_the_rank_test_on_known_cases(tmp_path, capsys):
