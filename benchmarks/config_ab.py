@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-from xla_flags import one_case  # noqa: E402
+from xla_flags import alternating_rounds  # noqa: E402
 
 
 def main():
@@ -32,24 +31,15 @@ def main():
   p.add_argument("--iters", type=int, default=20)
   p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value, all cases")
   a = p.parse_args()
-  cases = {"(baseline)": a.set}
+  cases = {"(baseline)": ("", a.set)}
   for v in a.variant:
     pairs = [s.strip() for s in v.split(";") if s.strip()]
     bad = [s for s in pairs if "=" not in s]
     if bad:
       p.error(f"--variant {v!r}: {bad[0]!r} is not field=value")
-    cases[v] = a.set + pairs
-  sps = {c: [] for c in cases}
-  for r in range(a.rounds):
-    for c, sets in cases.items():
-      sps[c].append(one_case(a.task, a.algo, "", sets, a.iters))
-      print(f"round {r + 1} {c:50s} {sps[c][-1]:7.1f} env steps/s", flush=True)
-  base = sps["(baseline)"]
-  print(f"\n{a.task} {a.algo}, 1 seed, sets {a.set or 'none'}, median of {a.rounds} alternating rounds")
-  print(f"{'case':50s} {'env steps/s':>11s} {'x baseline':>10s}")
-  for c in cases:
-    ratio = statistics.median(x / b for x, b in zip(sps[c], base))
-    print(f"{c:50s} {statistics.median(sps[c]):11.1f} {ratio:10.2f}")
+    cases[v] = ("", a.set + pairs)
+  alternating_rounds(cases, a.rounds, a.task, a.algo, a.iters,
+                     f"{a.task} {a.algo}, 1 seed, sets {a.set or 'none'}", width=50)
 
 
 if __name__ == "__main__":

@@ -66,7 +66,8 @@ def update_flops(tr) -> float:
   if cfg.hierarchical:
     hi, _ = level(tr.hi_nets, tr.n_hi_updates)
     n = tr.lo_nets
-    rows, k = b * 10 * cfg.c, 10  # the correction's forward pass: 10 candidates x c steps
+    k = 10  # HIRO's candidates (hiro.correction_candidates)
+    rows = b * k * cfg.c  # the correction's forward pass: k candidates x c steps
     if cfg.shared_first_layer:  # first layer on b c per-step rows and b k per-candidate rows
       first = 2 * n.hidden[0] * (b * cfg.c * n.obs_size + b * k * len(tr.dims))
       one = first + rows * mlp_flops([*n.hidden, n.action_size])

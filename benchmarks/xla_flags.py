@@ -38,6 +38,25 @@ def one_case(task, algo, flag, sets, iters):
   return json.loads(out.stdout.strip().splitlines()[-1])["sps_per_seed"]
 
 
+def alternating_rounds(cases: dict, rounds: int, task: str, algo: str, iters: int,
+                       title: str, width: int = 72) -> dict:
+  """cases: name -> (XLA flag, TrainConfig `--set` values), the first being the baseline. Runs
+  `rounds` rounds, each case once per round in a fresh process; prints every round's env
+  steps/s, then per case the median and the median per-round ratio to the baseline."""
+  sps = {c: [] for c in cases}
+  for r in range(rounds):
+    for c, (flag, sets) in cases.items():
+      sps[c].append(one_case(task, algo, flag, sets, iters))
+      print(f"round {r + 1} {c:{width}s} {sps[c][-1]:7.1f} env steps/s", flush=True)
+  base = sps[next(iter(cases))]
+  print(f"\n{title}, median of {rounds} alternating rounds")
+  print(f"{'case':{width}s} {'env steps/s':>11s} {'x baseline':>10s}")
+  for c in cases:
+    ratio = statistics.median(x / b for x, b in zip(sps[c], base))
+    print(f"{c:{width}s} {statistics.median(sps[c]):11.1f} {ratio:10.2f}")
+  return sps
+
+
 def main():
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("--rounds", type=int, default=3)
@@ -47,17 +66,8 @@ def main():
   p.add_argument("--flags", nargs="+", default=list(DEFAULT_FLAGS))
   p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value")
   a = p.parse_args()
-  flags = [""] + a.flags
-  sps = {f: [] for f in flags}
-  for r in range(a.rounds):
-    for f in flags:
-      sps[f].append(one_case(a.task, a.algo, f, a.set, a.iters))
-      print(f"round {r + 1} {f or '(no flag)':72s} {sps[f][-1]:7.1f} env steps/s", flush=True)
-  print(f"\n{a.task} {a.algo}, 1 seed, median of {a.rounds} alternating rounds")
-  print(f"{'flag':72s} {'env steps/s':>11s} {'x baseline':>10s}")
-  for f in flags:
-    ratio = statistics.median(x / b for x, b in zip(sps[f], sps[""]))
-    print(f"{f or '(no flag)':72s} {statistics.median(sps[f]):11.1f} {ratio:10.2f}")
+  cases = {f or "(no flag)": (f, a.set) for f in [""] + a.flags}
+  alternating_rounds(cases, a.rounds, a.task, a.algo, a.iters, f"{a.task} {a.algo}, 1 seed")
 
 
 if __name__ == "__main__":

@@ -32,8 +32,12 @@ class Actor(nn.Module):
 
   @nn.compact
   def __call__(self, obs, low, high):
-    a = jnp.tanh(MLP(self.hidden, self.action_size)(obs))
-    return low + (a + 1.0) * 0.5 * (high - low)
+    return _to_box(MLP(self.hidden, self.action_size)(obs), low, high)
+
+
+def _to_box(f, low, high):
+  """The actor's output layer: low + (tanh(f) + 1) (high - low) / 2."""
+  return low + (jnp.tanh(f) + 1.0) * 0.5 * (high - low)
 
 
 def actor_first_layer(params) -> tuple[jax.Array, jax.Array]:
@@ -51,8 +55,7 @@ def actor_after_first_layer(actor: Actor, params, pre: jax.Array, low, high) -> 
   x, n = nn.relu(pre), len(actor.hidden)
   for i in range(1, n):
     x = nn.relu(nn.Dense(actor.hidden[i]).apply({"params": p[f"Dense_{i}"]}, x))
-  a = jnp.tanh(nn.Dense(actor.action_size).apply({"params": p[f"Dense_{n}"]}, x))
-  return low + (a + 1.0) * 0.5 * (high - low)
+  return _to_box(nn.Dense(actor.action_size).apply({"params": p[f"Dense_{n}"]}, x), low, high)
 
 
 class TwinCritic(nn.Module):
