@@ -27,7 +27,8 @@ GROUPS = {"tests/test_envs.py": "mjx-ants", "tests/test_faithful.py": "mjx-ants"
 BY_COST = ["test_envs.py", "test_faithful.py", "test_brax_train.py", "test_train.py",
            "test_hirl.py", "test_physics_parts.py", "test_run.py", "test_schedules.py",
            "test_update_counts.py", "test_brax.py", "test_hac.py", "test_td3_buffer.py",
-           "test_point_layouts.py", "test_readme.py", "test_hiro.py", "test_doubles.py"]
+           "test_point_layouts.py", "test_readme.py", "test_hiro.py", "test_doubles.py",
+           "test_pool.py"]
 
 
 def pytest_collection_modifyitems(items):

@@ -1,0 +1,117 @@
+"""experiments/pool.py on synthetic run folders: the pooled seeds' results, and its refusals."""
+
+import json
+import os
+import sys
+
+import pytest
+import yaml
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                "experiments"))
+import compare  # noqa: E402
+import pool  # noqa: E402
+import results  # noqa: E402
+
+GOALS = ("16,0", "0,16")
+
+
+def _run(folder, seed, success, steps=(100, 200), changes=None, **more):
+  """A run folder as run.py leaves it: success[k][i] is seed k's success at steps[i] on the
+  first goal (the second goal's is 1 minus it)."""
+  os.makedirs(folder)
+  config = {"seeds": len(success), "seed": seed, "steps": steps[-1], "out": str(folder),
+            "compile": "optimized", "train": {"num_envs": 4, "batch_size": 100},
+            "hyper": {"lo": {"actor_lr": 1e-4}}, "env": "pointmaze", "algo": "hiro"}
+  for key, value in {**(changes or {}), **more}.items():
+    *path, last = key.split(".")
+    d = config
+    for p in path:
+      d = d[p]
+    d[last] = value
+  with open(os.path.join(folder, "config.yaml"), "w") as f:
+    yaml.safe_dump(config, f)
+  rows = [{"step": step, "seconds": 10.0 * step, "seed": k, "goal": g,
+           "success": v if g == GOALS[0] else 1.0 - v}
+          for k, vs in enumerate(success) for step, v in zip(steps, vs) for g in GOALS]
+  results.write_csv(os.path.join(folder, "metrics.csv"), rows)
+  results.write_json(os.path.join(folder, "summary.json"),
+                     results.summarize(results.read_rows(os.path.join(folder, "metrics.csv")),
+                                       list(GOALS), len(success)))
+  return str(folder)
+
+
+def test_pooled_seeds_keep_their_results_and_sources(tmp_path, capsys):
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5], [0.0, 0.0]])
+  b = _run(tmp_path / "b", 8, [[0.2, 1.0], [0.8, 0.1], [0.0, 0.3]])
+  out = tmp_path / "pooled"
+  assert pool.main([a, b, "--out", str(out)]) == 0
+  s = json.loads((out / "summary.json").read_text())
+  assert s["seeds"] == 5 and s["step"] == 200
+  assert s["final_success"]["16,0"] == [0.5, 0.0, 1.0, 0.1, 0.3]
+  assert s["best_success"]["16,0"] == [0.9, 0.0, 1.0, 0.8, 0.3]
+  assert s["best_success"]["0,16"] == [0.5, 1.0, 0.8, 0.9, 1.0]
+  assert s["first_success"]["16,0"]["steps"] == [100, None, 200, 100, None]
+  assert s["first_success"]["16,0"]["seconds"] == [1000.0, None, 2000.0, 1000.0, None]
+  c = yaml.safe_load((out / "config.yaml").read_text())
+  assert c["seeds"] == 5 and "seed" not in c and c["train"]["batch_size"] == 100
+  assert [(p["seed"], p["seeds"]) for p in c["pooled_from"]] == [(0, [0, 1]), (8, [2, 3, 4])]
+  assert [p["out"] for p in c["pooled_from"]] == [os.path.abspath(a), os.path.abspath(b)]
+  assert (out / "learning_curves.png").stat().st_size > 0
+  assert (out / "best_final.png").stat().st_size > 0
+  assert "5 seeds from 2 runs" in capsys.readouterr().out
+  # compare.py reads the pool as one run of 5 seeds
+  assert compare.main([str(out), a, "--out", str(tmp_path / "cmp")]) == 0
+  assert "hiro (pooled)" in capsys.readouterr().out
+
+
+def test_at_step_pools_a_run_stopped_early(tmp_path):
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5]], changes={"steps": 300})  # stopped at 200
+  b = _run(tmp_path / "b", 1, [[0.2, 1.0, 0.0]], steps=(100, 200, 300))
+  assert pool.main([a, b, "--out", str(tmp_path / "p")]) == 2
+  assert pool.main([a, b, "--out", str(tmp_path / "p"), "--at-step", "200"]) == 0
+  s = json.loads((tmp_path / "p" / "summary.json").read_text())
+  assert s["step"] == 200 and s["final_success"]["16,0"] == [0.5, 1.0]
+  assert yaml.safe_load((tmp_path / "p" / "config.yaml").read_text())["pooled_at_step"] == 200
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"hyper.lo.actor_lr": 3e-4}, ["hyper.lo.actor_lr", "0.0003", "0.0001"]),
+    ({"algo": "hirl"}, ["algo", "'hirl'", "'hiro'"]),
+    ({"train.relabel": False}, ["train.relabel", "False", "None"]),
+    ({"steps": 300}, ["steps", "300", "200"]),  # HiRL's phases and beta follow the budget
+    ({"seed": 0}, ["seed=0", "related streams"]),  # a's root seed
+])
+def test_runs_of_other_experiments_or_the_same_root_seed_are_refused(tmp_path, capsys, change,
+                                                                      words):
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5]])
+  b = _run(tmp_path / "b", 1, [[0.2, 1.0]], changes=change)
+  assert pool.main([a, b, "--out", str(tmp_path / "p")]) == 2
+  err = capsys.readouterr().err
+  assert err.count("\n") == 1 and all(w in err for w in words), err
+  assert not (tmp_path / "p").exists()
+
+
+def test_runner_settings_may_differ(tmp_path):
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5]])
+  b = _run(tmp_path / "b", 1, [[0.2, 1.0]], compile="quick")
+  assert pool.main([a, b, "--out", str(tmp_path / "p")]) == 0
+
+
+def test_other_refusals(tmp_path, capsys):
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5]])
+  b = _run(tmp_path / "b", 1, [[0.2, 1.0]])
+  assert pool.main([a, "--out", str(tmp_path / "p")]) == 2  # one run
+  assert pool.main([a, str(tmp_path), "--out", str(tmp_path / "p")]) == 2  # not a run folder
+  assert pool.main([a, b, "--out", a]) == 2  # would overwrite a run
+  assert pool.main([a, b, "--out", str(tmp_path / "p")]) == 0
+  c = _run(tmp_path / "c", 2, [[0.2, 1.0]])
+  capsys.readouterr()
+  assert pool.main([str(tmp_path / "p"), c, "--out", str(tmp_path / "q")]) == 2  # a pool
+  assert "itself a pool" in capsys.readouterr().err
+  d = _run(tmp_path / "d", 3, [[0.2, 1.0]])
+  cfg = yaml.safe_load(open(os.path.join(d, "config.yaml")))
+  cfg["seeds"] = 2  # a run whose second seed wrote nothing
+  yaml.safe_dump(cfg, open(os.path.join(d, "config.yaml"), "w"))
+  assert pool.main([a, d, "--out", str(tmp_path / "r")]) == 2
+  assert "seeds [0]" in capsys.readouterr().err
