@@ -1,17 +1,21 @@
 """Pools the seeds of separate runs of one experiment into one run folder, for compare.py.
 
-    python experiments/pool.py RUN1 RUN2 ... --out DIR [--at-step N]
+    python experiments/pool.py RUN1 RUN2 ... --out DIR [--at-step N] [--allow KEY ...]
 
 A powered comparison needs more seeds than one session's run can hold (issue 15): run the same
 experiment again with another root seed (`seed=8 seeds=4` beside `seed=0 seeds=8`) and pool the
 two. Every config value but the seeds and the runner's own settings (out, compile, logger,
 checkpoints) must match, and so must the evaluation steps; the root seeds must differ, as two runs
-with the same `seed` draw related streams (`jax.random.split(PRNGKey(seed), seeds)`).
+with the same `seed` draw related streams (`jax.random.split(PRNGKey(seed), seeds)`). `--allow KEY`
+lets one named setting differ (e.g. `train.shared_first_layer`, which a run made before it existed
+lacks, and which changes rounding only); the pooled config.yaml lists each run's value of it under
+`pooled_differences`.
 
 DIR gets what run.py writes (config.yaml, metrics.csv, summary.json, both plots) over all the
-pooled seeds, numbered in the order given; config.yaml's `pooled_from` names each run, its root
-seed and its seeds' numbers here. The `seconds` column stays each run's own wall clock: minutes to
-success in a pool are comparable only where its runs ran the same number of seeds on like CPUs.
+pooled seeds, numbered in the order given; config.yaml's `pooled_from` names each run (its path
+as given), its root seed and its seeds' numbers here. The `seconds` column stays each run's own
+wall clock: minutes to success in a pool are comparable only where its runs ran the same number
+of seeds on like CPUs.
 """
 
 import argparse
@@ -47,12 +51,13 @@ def _load_config(folder):
     return yaml.safe_load(f)
 
 
-def check_poolable(folders, configs) -> None:
-  """Raises PoolError naming the key and both values where two runs are not one experiment."""
+def check_poolable(folders, configs, allow=()) -> dict:
+  """Raises PoolError naming the key and both values where two runs are not one experiment
+  (but for the keys in `allow`); returns {allowed key: [each run's value]} where they differ."""
   if len(folders) < 2:
     raise PoolError(f"pool.py: give two or more runs to pool, got {len(folders)}")
   ref = {k: v for k, v in _flat(configs[0]).items() if k.split(".")[0] not in RUNNER_KEYS}
-  roots = {}
+  roots, differences = {}, {}
   for folder, c in zip(folders, configs):
     if "pooled_from" in c:
       raise PoolError(f"pool.py: {folder} is itself a pool; give the runs it pooled "
@@ -64,16 +69,19 @@ def check_poolable(folders, configs) -> None:
     roots[c["seed"]] = folder
     flat = {k: v for k, v in _flat(c).items() if k.split(".")[0] not in RUNNER_KEYS}
     for k in sorted(set(ref) | set(flat)):
-      if ref.get(k) != flat.get(k):
+      if ref.get(k) != flat.get(k) and k in allow:
+        differences[k] = [_flat(c).get(k) for c in configs]
+      elif ref.get(k) != flat.get(k):
         raise PoolError(f"pool.py: {k} is {flat.get(k)!r} in {folder} but {ref.get(k)!r} in "
                         f"{folders[0]}: only runs of one experiment pool (allowed to differ: "
-                        f"{', '.join(RUNNER_KEYS)})")
+                        f"{', '.join(RUNNER_KEYS)}; more with --allow KEY)")
+  return differences
 
 
-def pool(folders, at_step=None) -> tuple[dict, list[dict], dict]:
+def pool(folders, at_step=None, allow=()) -> tuple[dict, list[dict], dict]:
   """(config, rows, summary) of the pooled seeds of `folders` (see the module's docstring)."""
   configs = [_load_config(f) for f in folders]
-  check_poolable(folders, configs)
+  differences = check_poolable(folders, configs, allow)
   rows, pooled_from, offset, steps0 = [], [], 0, None
   for folder, c in zip(folders, configs):
     rs = results.read_rows(os.path.join(folder, "metrics.csv"))
@@ -94,13 +102,15 @@ def pool(folders, at_step=None) -> tuple[dict, list[dict], dict]:
       raise PoolError(f"pool.py: {folder} has rows for seeds {seen}, its config says "
                       f"seeds={c['seeds']}: is the run finished?")
     rows += [{**r, "seed": r["seed"] + offset} for r in rs]
-    pooled_from.append({"out": os.path.abspath(folder), "seed": c["seed"],
+    pooled_from.append({"out": os.path.normpath(folder), "seed": c["seed"],
                         "seeds": list(range(offset, offset + c["seeds"]))})
     offset += c["seeds"]
   goals = list(dict.fromkeys(r["goal"] for r in rows))
   config = {**configs[0], "seeds": offset, "pooled_from": pooled_from}
   if at_step is not None:
     config["pooled_at_step"] = at_step
+  if differences:
+    config["pooled_differences"] = differences
   config.pop("seed")
   return config, rows, results.summarize(rows, goals, offset)
 
@@ -111,6 +121,8 @@ def main(argv):
   p.add_argument("--out", required=True)
   p.add_argument("--at-step", type=int, default=None,
                  help="pool every run's rows up to this env step (a step all of them evaluated)")
+  p.add_argument("--allow", action="append", default=[], metavar="KEY",
+                 help="a setting (dotted, e.g. train.shared_first_layer) allowed to differ")
   a = p.parse_args(argv)
   for r in a.runs:
     for f in ("config.yaml", "metrics.csv"):
@@ -121,11 +133,12 @@ def main(argv):
     print(f"pool.py: --out {a.out} is one of the pooled runs; give a new folder", file=sys.stderr)
     return 2
   try:
-    config, rows, summary = pool(a.runs, a.at_step)
+    config, rows, summary = pool(a.runs, a.at_step, a.allow)
   except PoolError as e:
     print(e, file=sys.stderr)
     return 2
   import yaml
+  config["out"] = a.out
   os.makedirs(a.out, exist_ok=True)
   with open(os.path.join(a.out, "config.yaml"), "w") as f:
     yaml.safe_dump(config, f, sort_keys=False)

@@ -55,8 +55,9 @@ def test_pooled_seeds_keep_their_results_and_sources(tmp_path, capsys):
   assert s["first_success"]["16,0"]["seconds"] == [1000.0, None, 2000.0, 1000.0, None]
   c = yaml.safe_load((out / "config.yaml").read_text())
   assert c["seeds"] == 5 and "seed" not in c and c["train"]["batch_size"] == 100
+  assert c["out"] == str(out)
   assert [(p["seed"], p["seeds"]) for p in c["pooled_from"]] == [(0, [0, 1]), (8, [2, 3, 4])]
-  assert [p["out"] for p in c["pooled_from"]] == [os.path.abspath(a), os.path.abspath(b)]
+  assert [p["out"] for p in c["pooled_from"]] == [a, b]  # as given
   assert (out / "learning_curves.png").stat().st_size > 0
   assert (out / "best_final.png").stat().st_size > 0
   assert "5 seeds from 2 runs" in capsys.readouterr().out
@@ -92,10 +93,19 @@ def test_runs_of_other_experiments_or_the_same_root_seed_are_refused(tmp_path, c
   assert not (tmp_path / "p").exists()
 
 
-def test_runner_settings_may_differ(tmp_path):
+def test_runner_settings_may_differ_and_allowed_keys_are_recorded(tmp_path):
   a = _run(tmp_path / "a", 0, [[0.9, 0.5]])
   b = _run(tmp_path / "b", 1, [[0.2, 1.0]], compile="quick")
   assert pool.main([a, b, "--out", str(tmp_path / "p")]) == 0
+  assert "pooled_differences" not in yaml.safe_load((tmp_path / "p" / "config.yaml").read_text())
+  c = _run(tmp_path / "c", 2, [[0.2, 1.0]], changes={"train.shared_first_layer": True,
+                                                      "train.batch_size": 50})
+  assert pool.main([a, c, "--out", str(tmp_path / "q"), "--allow",
+                    "train.shared_first_layer"]) == 2  # batch_size is not allowed
+  assert pool.main([a, c, "--out", str(tmp_path / "q"), "--allow", "train.shared_first_layer",
+                    "--allow", "train.batch_size"]) == 0
+  assert yaml.safe_load((tmp_path / "q" / "config.yaml").read_text())["pooled_differences"] == {
+      "train.batch_size": [100, 50], "train.shared_first_layer": [None, True]}
 
 
 def test_other_refusals(tmp_path, capsys):
