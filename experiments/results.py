@@ -224,7 +224,8 @@ def plot_best_final(runs, path):
         v = np.asarray(summ[key][g])
         ax.bar(x, v.mean(), color=f"C{j}", alpha=0.5, label=key.split("_")[0] if i == 0 else None)
         ax.scatter(np.full(len(v), x), v, color=f"C{j}", s=12, zorder=3)
-    ax.set_xticks([i * 3 + 0.5 for i in range(len(runs))], [l for l, _ in runs], fontsize=8)
+    ax.set_xticks([i * 3 + 0.5 for i in range(len(runs))],
+                  [l.replace(" (", "\n(") for l, _ in runs], fontsize=8)  # "algo\n(folder)"
     ax.set(title=f"eval goal ({g})", ylabel="success rate", ylim=(-0.03, 1.05))
   axes[0][0].legend(fontsize=8)
   fig.tight_layout()
