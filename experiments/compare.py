@@ -65,11 +65,11 @@ def main(argv):
       summaries.append(json.load(f))
   if a.at_step is not None:
     for i, (r, rs) in enumerate(zip(a.runs, rows)):
-      if a.at_step not in {x["step"] for x in rs}:
-        print(f"compare.py: --at-step {a.at_step}: {r} has no evaluation at that step "
-              f"(its last is {max(x['step'] for x in rs)})", file=sys.stderr)
+      try:
+        rows[i] = results.rows_up_to(rs, a.at_step, r)
+      except ValueError as e:
+        print(f"compare.py: {e}", file=sys.stderr)
         return 2
-      rows[i] = [x for x in rs if x["step"] <= a.at_step]
       goals = list(summaries[i]["final_success"])
       summaries[i] = results.summarize(rows[i], goals, summaries[i]["seeds"])
   os.makedirs(a.out, exist_ok=True)

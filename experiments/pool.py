@@ -86,10 +86,10 @@ def pool(folders, at_step=None, allow=()) -> tuple[dict, list[dict], dict]:
   for folder, c in zip(folders, configs):
     rs = results.read_rows(os.path.join(folder, "metrics.csv"))
     if at_step is not None:
-      if at_step not in {r["step"] for r in rs}:
-        raise PoolError(f"pool.py: --at-step {at_step}: {folder} has no evaluation at that step "
-                        f"(its last is {max(r['step'] for r in rs)})")
-      rs = [r for r in rs if r["step"] <= at_step]
+      try:
+        rs = results.rows_up_to(rs, at_step, folder)
+      except ValueError as e:
+        raise PoolError(f"pool.py: {e}") from None
     steps = sorted({r["step"] for r in rs})
     if steps0 is None:
       steps0 = steps

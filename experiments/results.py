@@ -24,6 +24,15 @@ def read_rows(path: str) -> list[dict]:
   return rows
 
 
+def rows_up_to(rows, at_step: int, folder: str) -> list[dict]:
+  """A run's rows up to env step `at_step`, which must be one of its evaluations (ValueError
+  naming the folder and its last step otherwise): compare.py's and pool.py's --at-step."""
+  if at_step not in {r["step"] for r in rows}:
+    raise ValueError(f"--at-step {at_step}: {folder} has no evaluation at that step "
+                     f"(its last is {max(r['step'] for r in rows)})")
+  return [r for r in rows if r["step"] <= at_step]
+
+
 def seed_stats(values, n_boot: int = 2000, seed: int = 0) -> dict:
   """Mean, interquartile mean and a bootstrap 95 % CI of the mean across seeds."""
   x = np.asarray(values, float)

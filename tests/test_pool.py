@@ -70,6 +70,7 @@ def test_at_step_pools_a_run_stopped_early(tmp_path):
   a = _run(tmp_path / "a", 0, [[0.9, 0.5]], changes={"steps": 300})  # stopped at 200
   b = _run(tmp_path / "b", 1, [[0.2, 1.0, 0.0]], steps=(100, 200, 300))
   assert pool.main([a, b, "--out", str(tmp_path / "p")]) == 2
+  assert pool.main([a, b, "--out", str(tmp_path / "p"), "--at-step", "150"]) == 2
   assert pool.main([a, b, "--out", str(tmp_path / "p"), "--at-step", "200"]) == 0
   s = json.loads((tmp_path / "p" / "summary.json").read_text())
   assert s["step"] == 200 and s["final_success"]["16,0"] == [0.5, 1.0]
