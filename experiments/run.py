@@ -22,6 +22,12 @@ stopped run keeps what it had:
 
 `resume=true` continues a stopped run from its last checkpoint (the config must match). A
 fresh run refuses an `out` that already holds one, so nothing written is ever overwritten.
+
+`workers=N` (N > 1) runs the seeds in N processes instead, one seed per process, each pinned to
+its own CPU core: seed i is an ordinary 1-seed run (`only_seed=i`, the same stream as in the
+vmapped run) in DIR/seed-i/, with its own checkpoints, log (run.log) and `seconds` clock, and
+DIR's metrics.csv, summary.json and plots hold the seeds 0..k-1 that have finished. On a CPU
+this beats the vmap (`python benchmarks/seed_processes.py`); on an accelerator, keep the vmap.
 """
 
 from __future__ import annotations
@@ -164,12 +170,29 @@ def _check_common(cfg) -> int:
   if cfg.compile not in COMPILE:
     raise UsageError(f"compile={cfg.compile!r}: allowed: {', '.join(COMPILE)}")
   loggers(cfg)
+  positive_int("workers")
+  if cfg.only_seed is not None:
+    v = cfg.only_seed
+    if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v < cfg.seeds:
+      raise UsageError(f"only_seed={v!r}: must be one of the seeds' indices, 0 to "
+                       f"{cfg.seeds - 1} (seeds={cfg.seeds}), or null")
+    if cfg.workers > 1:
+      raise UsageError(f"only_seed={v}, workers={cfg.workers}: one seed runs in one process; "
+                       f"use workers=1 with only_seed")
+  cores = len(os.sched_getaffinity(0))
+  if cfg.workers > cores:
+    raise UsageError(f"workers={cfg.workers}: this process may use {cores} CPU core"
+                     f"{'s' if cores > 1 else ''}; allowed: 1 to {cores} (one process per core)")
   return -(-cfg.steps // cfg.eval_every)  # the budget rounded up to whole evaluation blocks
 
 
 def build_brax(cfg, argv: list[str]) -> int:
   """The number of eval blocks for algo=brax_sac / brax_ppo; UsageError on bad values."""
   import brax_baselines
+  for key in ("workers", "only_seed"):
+    if cfg[key] not in (1, None):
+      raise UsageError(f"{key}={cfg[key]}: algo={cfg.algo} runs its seeds one after another "
+                       f"inside brax's train functions; leave {key} at its default")
   blocks = _check_common(cfg)
   own = [o.split("=", 1)[0] for o in argv if o.startswith(("train.", "hyper."))]
   if own:
@@ -215,12 +238,30 @@ def build(cfg):
   except (ValueError, TypeError) as e:
     raise UsageError(str(e)) from None
   tc = trainer.cfg
-  need, have = estimate_memory(trainer, hyper, cfg.seeds)
+  if cfg.workers > 1:  # `workers` processes of one seed each at a time
+    need, have = estimate_memory(trainer, hyper, 1)
+    need *= min(cfg.workers, cfg.seeds)
+  else:
+    need, have = estimate_memory(trainer, hyper, seeds_here(cfg))
   if need > have:
-    raise UsageError(f"seeds={cfg.seeds}, train.buffer_size={tc.buffer_size}: estimated memory "
+    raise UsageError(f"seeds={cfg.seeds}, workers={cfg.workers}, "
+                     f"train.buffer_size={tc.buffer_size}: estimated memory "
                      f"{need / 1e9:.1f} GB exceeds the {have / 1e9:.1f} GB available "
-                     f"(fewer seeds or a smaller buffer)")
+                     f"(fewer seeds or workers, or a smaller buffer)")
   return env, trainer, hyper, blocks
+
+
+def seeds_here(cfg) -> int:
+  """How many seeds this process trains: all of them, or one with `only_seed`."""
+  return cfg.seeds if cfg.only_seed is None else 1
+
+
+def seed_keys(cfg):
+  """The PRNG keys of the seeds this process trains: PRNGKey(seed) split into `seeds` keys, or
+  with `only_seed=i` the i-th of them alone, so that seed i has one stream however it runs."""
+  import jax
+  keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
+  return keys if cfg.only_seed is None else keys[cfg.only_seed:cfg.only_seed + 1]
 
 
 NOT_COMPARED = ("out", "compile")  # a run may resume elsewhere, or compiled otherwise
@@ -257,10 +298,11 @@ def prepare_out(cfg) -> str:
     if not _same_config(cfg_path, cfg):
       raise UsageError(f"resume=true: out={out} was made with a different config; "
                          f"resume with the same overrides, or pick another out")
-    if latest_checkpoint(ckpt) is None:
+    if cfg.workers == 1 and latest_checkpoint(ckpt) is None:  # workers: each seed's own
       raise UsageError(f"resume=true: {ckpt} holds no complete checkpoint")
     return out
-  if os.path.exists(os.path.join(out, "metrics.csv")) or os.path.exists(ckpt):
+  if (os.path.exists(os.path.join(out, "metrics.csv")) or os.path.exists(ckpt)
+      or os.path.exists(seed_dir(out, 0))):
     raise UsageError(f"out={out} already holds a run; pass resume=true to continue it, "
                      f"or pick another out")
   try:
@@ -345,6 +387,114 @@ def main_brax(cfg, blocks, out, t_start) -> int:
   return 0
 
 
+# A seed's process under workers > 1: this runner (the tests run it on their double)
+SEED_PROCESS = [sys.executable, os.path.abspath(__file__)]
+SINGLE_THREAD = "--xla_cpu_multi_thread_eigen=false"  # XLA_FLAGS of each seed's process
+POLL_S = 2.0  # how often the workers' parent looks for finished seeds
+
+
+def seed_dir(out: str, s: int) -> str:
+  """Seed s's own run folder under workers > 1 (an ordinary 1-seed run with only_seed=s)."""
+  return os.path.join(out, f"seed-{s}")
+
+
+def _seed_argv(argv: list[str], out: str, s: int, resume: bool) -> list[str]:
+  own = ("out", "workers", "only_seed", "resume")
+  return ([a for a in argv if a.split("=", 1)[0] not in own]
+          + ["workers=1", f"only_seed={s}", f"out={seed_dir(out, s)}"]
+          + (["resume=true"] if resume else []))
+
+
+def _merge_seeds(cfg, out, names, done) -> dict | None:
+  """metrics.csv, summary.json and the plots of `out` from the finished seeds 0..k-1 (the
+  longest run of finished seeds from 0, so that seed numbers stay those of the whole run);
+  the summary, or None before seed 0 has finished."""
+  import results
+  k = 0
+  while k in done:
+    k += 1
+  if k == 0:
+    return None
+  rows = []
+  for s in range(k):
+    for r in results.read_rows(os.path.join(seed_dir(out, s), "metrics.csv")):
+      rows.append({**r, "seed": s})
+  return _write_results(cfg, out, rows, names, k)
+
+
+def main_workers(cfg, argv, out, blocks, names) -> int:
+  """workers > 1: each seed as its own `only_seed` run in out/seed-<i>/, `workers` at a time,
+  each process pinned to one CPU core with XLA's single-threaded Eigen (XLA:CPU's threads
+  share two cores no better than one process uses one; two processes use both). The finished
+  seeds are merged into out's metrics.csv, summary.json and plots as they finish. With
+  resume=true, finished seeds are kept, stopped ones resume from their own checkpoints."""
+  import subprocess
+
+  if not cfg.resume:
+    with open(os.path.join(out, "config.yaml"), "w") as f:
+      f.write(_config_text(cfg))
+
+  def finished(s):
+    return latest_checkpoint(os.path.join(seed_dir(out, s), "checkpoints")) == blocks
+
+  done = {s for s in range(cfg.seeds) if cfg.resume and finished(s)}
+  todo = [s for s in range(cfg.seeds) if s not in done]
+  _merge_seeds(cfg, out, names, done)
+  env = dict(os.environ)
+  env["XLA_FLAGS"] = " ".join(f for f in (env.get("XLA_FLAGS", ""), SINGLE_THREAD) if f)
+  free = sorted(os.sched_getaffinity(0))[:cfg.workers]
+  running, failed, t0 = {}, None, time.perf_counter()
+  if done:
+    print(f"resuming {out}: seeds {sorted(done)} finished, {len(todo)} to run")
+  try:
+    while running or (todo and failed is None):
+      while todo and free and failed is None:
+        s, core = todo.pop(0), free.pop(0)
+        d = seed_dir(out, s)
+        os.makedirs(d, exist_ok=True)
+        resume = cfg.resume and os.path.exists(os.path.join(d, "config.yaml"))
+        log = open(os.path.join(d, "run.log"), "a")
+        # a process starts with the affinity of the thread that starts it (no preexec_fn,
+        # which is unsafe in a process with JAX's threads)
+        mine = os.sched_getaffinity(0)
+        os.sched_setaffinity(0, {core})
+        try:
+          p = subprocess.Popen(SEED_PROCESS + _seed_argv(argv, out, s, resume), env=env,
+                               stdout=log, stderr=subprocess.STDOUT)
+        finally:
+          os.sched_setaffinity(0, mine)
+        running[p] = (s, core, log)
+        print(f"{cfg.env}/{cfg.algo} seed {s}: {'resumed' if resume else 'started'} on core "
+              f"{core} (log: {log.name})", flush=True)
+      time.sleep(POLL_S)
+      for p in [p for p in running if p.poll() is not None]:
+        s, core, log = running.pop(p)
+        log.close()
+        free.append(core)
+        if p.returncode != 0:
+          failed = failed or (s, p.returncode, log.name)
+          continue
+        done.add(s)
+        _merge_seeds(cfg, out, names, done)
+        print(f"{cfg.env}/{cfg.algo} seed {s}: done ({len(done)}/{cfg.seeds} seeds, "
+              f"{(time.perf_counter() - t0) / 60:.1f} min)", flush=True)
+  finally:
+    for p in running:  # stopped (Ctrl-C, an error here): no seed process outlives this one
+      p.terminate()
+      p.wait()
+  if failed:
+    s, rc, log = failed
+    with open(log) as f:
+      tail = f.read()[-1500:]
+    print(f"run.py: seed {s} stopped with exit code {rc} (its log: {log}); the seeds that "
+          f"finished are in {out}; resume=true runs the rest. The log ends:\n{tail}",
+          file=sys.stderr)
+    return rc if rc > 0 else 1  # killed by a signal: rc < 0
+  summary = _merge_seeds(cfg, out, names, done)
+  _print_summary(out, summary, names)
+  return 0
+
+
 _PROGRAMS: dict = {}  # (env, env overrides, TrainConfig, compile) -> (trainer, init, block)
 
 
@@ -376,6 +526,8 @@ def main(argv: list[str]) -> int:
   except UsageError as e:
     print(f"run.py: {e}", file=sys.stderr)
     return 2
+  if cfg.workers > 1:
+    return main_workers(cfg, argv, out, blocks, list(env.eval_goal_names))
   use_compilation_cache()
   import jax
   import numpy as np
@@ -384,8 +536,8 @@ def main(argv: list[str]) -> int:
 
   import results
 
-  seeds = cfg.seeds
-  keys = jax.random.split(jax.random.PRNGKey(cfg.seed), seeds)
+  seeds = seeds_here(cfg)
+  keys = seed_keys(cfg)
   trainer, init, block = _programs(cfg, trainer)
   ckpt_dir = os.path.abspath(os.path.join(out, "checkpoints"))
   manager = ocp.CheckpointManager(

@@ -327,7 +327,13 @@ def test_compile_picks_the_training_programs_compiler_options(monkeypatch):
     (["seeds=100000", "train.buffer_size=200000"], ["estimated memory", "GB available"]),
     (["resume=true"], ["resume", "no run"]), (["schedule=nope"], ["schedule", "nope", "fast"]),
     (["schedule=fast", "eval_every=1020"], ["eval_every", "1020", "40"]),
-    (["compile=fast"], ["compile", "fast", "optimized, quick"])])
+    (["compile=fast"], ["compile", "fast", "optimized, quick"]),
+    (["workers=0"], ["workers", "0"]),
+    ([f"workers={len(os.sched_getaffinity(0)) + 1}"], ["workers", "core", "allowed: 1 to"]),
+    (["seeds=2", "only_seed=2"], ["only_seed", "2", "0 to 1"]),
+    (["seeds=2", "only_seed=yes"], ["only_seed", "yes"]),
+    (["seeds=2", "only_seed=0", "workers=2"], ["only_seed", "workers=2", "workers=1"]),
+    (["algo=brax_sac", "env=pointmaze", "workers=2"], ["workers", "brax_sac"])])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path):
   assert run.main(args + [f"out={tmp_path}/x"]) == 2
   err = capsys.readouterr().err.strip()
@@ -557,3 +563,107 @@ def test_readme_load_policy_example_runs(tiny_run, capsys):
   distance, success = capsys.readouterr().out.split()
   assert float(distance) == pytest.approx(float(scope["state"].info["distance"]))
   assert scope["policy"].trainer.cfg.hierarchical and scope["carry"].t == 100
+
+
+def _workers_on_the_double(monkeypatch):
+  """run.py's seed processes on the test double, as the tests' own runs are."""
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  monkeypatch.setattr(run, "SEED_PROCESS", [sys.executable, os.path.join(root, "tests",
+                                                                          "doubles.py")])
+  monkeypatch.setenv("PYTHONPATH", root)
+  monkeypatch.setattr(run, "POLL_S", 0.2)
+
+
+def test_only_seed_takes_its_key_from_the_whole_runs_split():
+  import jax
+  cfg = run.compose(TINY + ["seeds=3", "seed=5"])
+  keys = run.seed_keys(cfg)
+  assert keys.shape[0] == 3 and run.seeds_here(cfg) == 3
+  for i in range(3):
+    one = run.compose(TINY + ["seeds=3", "seed=5", f"only_seed={i}"])
+    assert run.seeds_here(one) == 1
+    np.testing.assert_array_equal(jax.random.key_data(run.seed_keys(one))[0],
+                                  jax.random.key_data(keys)[i])
+
+
+@pytest.fixture(scope="module")
+def workers_run(tmp_path_factory):
+  mp = pytest.MonkeyPatch()
+  _workers_on_the_double(mp)
+  out = tmp_path_factory.mktemp("workers") / "hiro"
+  try:
+    assert run.main(TINY + ["algo=hiro", "workers=2", f"out={out}"]) == 0
+  finally:
+    mp.undo()
+  return out
+
+
+def test_workers_run_each_seed_as_its_own_run_with_the_vmapped_streams(workers_run, tiny_run):
+  """workers=2: seed i is out/seed-i, a 1-seed run with only_seed=i, and out's metrics.csv is
+  theirs with the seeds renumbered; each seed follows the vmapped run's seed i (same key), so
+  its evaluations match the tiny run's to float rounding, and the two seeds differ."""
+  from omegaconf import OmegaConf
+  merged = results.read_rows(str(workers_run / "metrics.csv"))
+  assert sorted({r["seed"] for r in merged}) == [0, 1]
+  vmapped = results.read_rows(str(tiny_run / "metrics.csv"))
+  for s in (0, 1):
+    c = OmegaConf.load(workers_run / f"seed-{s}" / "config.yaml")
+    assert (c.only_seed, c.workers, c.seeds) == (s, 1, 2)
+    own = results.read_rows(str(workers_run / f"seed-{s}" / "metrics.csv"))
+    assert {r["seed"] for r in own} == {0}
+    assert [{**r, "seed": s} for r in own] == [r for r in merged if r["seed"] == s]
+    ref = [r for r in vmapped if r["seed"] == s]
+    assert [(r["step"], r["goal"]) for r in own] == [(r["step"], r["goal"]) for r in ref]
+    np.testing.assert_allclose([r["final_distance"] for r in own],
+                               [r["final_distance"] for r in ref], rtol=1e-3)
+  d = {s: [r["final_distance"] for r in merged if r["seed"] == s] for s in (0, 1)}
+  assert d[0] != d[1]
+  summary = json.loads((workers_run / "summary.json").read_text())
+  assert summary["seeds"] == 2
+  assert OmegaConf.load(workers_run / "config.yaml").workers == 2
+
+
+def test_workers_resume_keeps_finished_seeds_and_resumes_the_others(workers_run, tmp_path,
+                                                                     monkeypatch, capsys):
+  """A workers run whose seed 1 stopped after its first checkpoint: resume=true leaves seed 0
+  alone, resumes seed 1 from its checkpoint, and ends with the uninterrupted metrics."""
+  out = tmp_path / "cut"
+  shutil.copytree(workers_run, out)
+  assert run.main(TINY + ["algo=hiro", "workers=2", f"out={out}"]) == 2  # never overwritten
+  assert "already holds a run" in capsys.readouterr().err
+  shutil.rmtree(out / "seed-1" / "checkpoints" / "2")
+  seed0_log = (out / "seed-0" / "run.log").read_text()
+  _workers_on_the_double(monkeypatch)
+  assert run.main(TINY + ["algo=hiro", "workers=2", f"out={out}", "resume=true"]) == 0
+  assert "seeds [0] finished, 1 to run" in capsys.readouterr().out
+  assert (out / "seed-0" / "run.log").read_text() == seed0_log
+  assert "resuming" in (out / "seed-1" / "run.log").read_text()
+  assert _without_seconds(out / "metrics.csv") == _without_seconds(workers_run / "metrics.csv")
+
+
+def test_each_seed_process_is_pinned_to_its_own_core_with_single_threaded_eigen(monkeypatch):
+  """The seed processes, as started by main_workers (here a stand-in that reports its CPU
+  affinity and XLA_FLAGS instead of training): one core each, different cores, XLA's
+  single-threaded Eigen; the parent's own affinity unchanged afterwards."""
+  if len(os.sched_getaffinity(0)) < 2:
+    pytest.fail("needs 2 CPU cores (the workers' point)")
+  report = ("import os, sys, json; out = [a.split('=', 1)[1] for a in sys.argv "
+            "if a.startswith('out=')][0]; os.makedirs(out + '/checkpoints/2', exist_ok=True); "
+            "open(out + '/pinned.json', 'w').write(json.dumps([sorted(os.sched_getaffinity(0)), "
+            "os.environ.get('XLA_FLAGS', '')]))")
+  monkeypatch.setattr(run, "SEED_PROCESS", [sys.executable, "-c", report])
+  monkeypatch.setattr(run, "POLL_S", 0.1)
+  monkeypatch.setattr(run, "_merge_seeds", lambda *a: {"final_success": {}})
+  monkeypatch.setattr(run, "_print_summary", lambda *a: None)
+  import tempfile
+  before = os.sched_getaffinity(0)
+  with tempfile.TemporaryDirectory() as tmp:
+    out = os.path.join(tmp, "w")
+    os.makedirs(out)
+    cfg = run.compose(TINY + ["algo=hiro", "workers=2", f"out={out}"])
+    assert run.main_workers(cfg, TINY + ["workers=2"], out, 2, []) == 0
+    seen = [json.load(open(os.path.join(out, f"seed-{s}", "pinned.json"))) for s in (0, 1)]
+  assert os.sched_getaffinity(0) == before
+  (c0, f0), (c1, f1) = seen
+  assert len(c0) == len(c1) == 1 and c0 != c1, seen
+  assert run.SINGLE_THREAD in f0.split() and run.SINGLE_THREAD in f1.split()
