@@ -14,7 +14,7 @@ workers: 1  # processes the seeds run in. 1: every seed vmapped in this one prog
             # single-threaded Eigen, results merged into `out` as seeds finish (on a CPU with N
             # cores, faster than the vmap: benchmarks/seed_processes.py). Seed i's stream is the same
 only_seed: null  # i: run seed i of the `seeds` alone, with its stream from the whole run
-                 # (what each of the workers' processes runs; also for spreading over machines)
+                 # (what each of the workers' processes runs)
 steps: 1000000  # env steps per seed (rounded up to whole eval blocks)
 eval_every: 50000  # env steps per seed between evaluations (SPEC §1.4: 50,000)
 eval_episodes: 50  # noise-free episodes per eval goal (SPEC §1.4: 50)
