@@ -428,6 +428,7 @@ def main_workers(cfg, argv, out, blocks, names) -> int:
   share two cores no better than one process uses one; two processes use both). The finished
   seeds are merged into out's metrics.csv, summary.json and plots as they finish. With
   resume=true, finished seeds are kept, stopped ones resume from their own checkpoints."""
+  import signal
   import subprocess
 
   if not cfg.resume:
@@ -444,6 +445,8 @@ def main_workers(cfg, argv, out, blocks, names) -> int:
   env["XLA_FLAGS"] = " ".join(f for f in (env.get("XLA_FLAGS", ""), SINGLE_THREAD) if f)
   free = sorted(os.sched_getaffinity(0))[:cfg.workers]
   running, failed, t0 = {}, None, time.perf_counter()
+  # `kill` of this process stops its seed processes too (through the `finally` below)
+  on_term = signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
   if done:
     print(f"resuming {out}: seeds {sorted(done)} finished, {len(todo)} to run")
   try:
@@ -479,9 +482,10 @@ def main_workers(cfg, argv, out, blocks, names) -> int:
         print(f"{cfg.env}/{cfg.algo} seed {s}: done ({len(done)}/{cfg.seeds} seeds, "
               f"{(time.perf_counter() - t0) / 60:.1f} min)", flush=True)
   finally:
-    for p in running:  # stopped (Ctrl-C, an error here): no seed process outlives this one
+    for p in running:  # stopped (Ctrl-C, kill, an error here): no seed process outlives it
       p.terminate()
       p.wait()
+    signal.signal(signal.SIGTERM, on_term)
   if failed:
     s, rc, log = failed
     with open(log) as f:
@@ -564,6 +568,10 @@ def main(argv: list[str]) -> int:
   # the same program: a resumed run loads it from the compilation cache instead of recompiling.
   state = jax.device_put(state, jax.devices()[0])
   tb = results.TensorBoardLog(out, seeds) if "tensorboard" in loggers(cfg) else None
+  cores = len(os.sched_getaffinity(0))
+  if seeds > 1 and cores > 1 and jax.default_backend() == "cpu":
+    print(f"run.py: {seeds} seeds vmapped on a CPU; workers={min(cores, seeds)} runs them "
+          f"faster, a process per core (README, Training)", flush=True)
   bar = tqdm(total=blocks * cfg.eval_every, initial=start * cfg.eval_every, unit="step",
              desc=f"{cfg.env}/{cfg.algo}", dynamic_ncols=True)
   t_loop, steps_start = time.perf_counter(), start * cfg.eval_every

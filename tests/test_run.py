@@ -667,3 +667,38 @@ def test_each_seed_process_is_pinned_to_its_own_core_with_single_threaded_eigen(
   (c0, f0), (c1, f1) = seen
   assert len(c0) == len(c1) == 1 and c0 != c1, seen
   assert run.SINGLE_THREAD in f0.split() and run.SINGLE_THREAD in f1.split()
+
+
+def test_killing_a_workers_run_stops_its_seed_processes(tmp_path):
+  """SIGTERM to the workers' parent (`kill PID`) ends the seed processes it started too."""
+  import signal
+  import subprocess
+  import time
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  out = tmp_path / "w"
+  out.mkdir()
+  child = ("import os, sys, time; out = [a.split('=', 1)[1] for a in sys.argv "
+           "if a.startswith('out=')][0]; open(out + '/pid', 'w').write(str(os.getpid())); "
+           "time.sleep(600)")
+  parent = (f"import sys; sys.path.insert(0, {os.path.join(root, 'experiments')!r}); "
+            f"import run; run.SEED_PROCESS = [sys.executable, '-c', {child!r}]; "
+            f"args = {TINY!r} + ['algo=hiro', 'workers=2', 'out={out}']; "
+            f"sys.exit(run.main_workers(run.compose(args), args, {str(out)!r}, 2, []))")
+  p = subprocess.Popen([sys.executable, "-c", parent], cwd=root)
+  pids = [out / f"seed-{s}" / "pid" for s in (0, 1)]
+  deadline = time.time() + 300
+  while not all(f.exists() and f.read_text() for f in pids):
+    assert time.time() < deadline and p.poll() is None
+    time.sleep(0.1)
+  p.send_signal(signal.SIGTERM)
+  assert p.wait(timeout=60) == 128 + signal.SIGTERM
+  for f in pids:
+    pid = int(f.read_text())
+    for _ in range(100):  # the parent waited for it: gone, or at most a zombie being reaped
+      try:
+        os.kill(pid, 0)
+      except ProcessLookupError:
+        break
+      time.sleep(0.1)
+    else:
+      pytest.fail(f"seed process {pid} outlived its parent")
