@@ -347,13 +347,13 @@ def _write_results(cfg, out, rows, names, seeds, plots=True) -> dict:
   return summary
 
 
-def _print_summary(out, summary, names) -> None:
+def _print_summary(out, summary, names, kept="checkpoints/") -> None:
   for g in names:
     st = summary["stats"]["final_success"][g]
     print(f"{g}: final success {summary['final_success'][g]} (mean {st['mean']:.2f}, 95% CI "
           f"{st['ci95'][0]:.2f}-{st['ci95'][1]:.2f}), best {summary['best_success'][g]}")
   print(f"results in {os.path.abspath(out)}/ (config.yaml, metrics.csv, summary.json, "
-        f"learning_curves.png, best_final.png, checkpoints/)")
+        f"learning_curves.png, best_final.png, {kept})")
 
 
 def main_brax(cfg, blocks, out, t_start) -> int:
@@ -495,7 +495,7 @@ def main_workers(cfg, argv, out, blocks, names) -> int:
           file=sys.stderr)
     return rc if rc > 0 else 1  # killed by a signal: rc < 0
   summary = _merge_seeds(cfg, out, names, done)
-  _print_summary(out, summary, names)
+  _print_summary(out, summary, names, kept="seed-*/ with each seed's checkpoints and run.log")
   return 0
 
 
