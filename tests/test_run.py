@@ -654,7 +654,7 @@ def test_each_seed_process_is_pinned_to_its_own_core_with_single_threaded_eigen(
   monkeypatch.setattr(run, "SEED_PROCESS", [sys.executable, "-c", report])
   monkeypatch.setattr(run, "POLL_S", 0.1)
   monkeypatch.setattr(run, "_merge_seeds", lambda *a: {"final_success": {}})
-  monkeypatch.setattr(run, "_print_summary", lambda *a: None)
+  monkeypatch.setattr(run, "_print_summary", lambda *a, **k: None)
   import tempfile
   before = os.sched_getaffinity(0)
   with tempfile.TemporaryDirectory() as tmp:
