@@ -66,8 +66,8 @@ def main():
   p.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)))
   p.add_argument("overrides", nargs="*", help="run.py key=value overrides")
   a = p.parse_args()
-  overrides = DEFAULT + a.overrides  # later overrides win
-  kv = dict(o.split("=", 1) for o in overrides)
+  kv = dict(o.split("=", 1) for o in DEFAULT + a.overrides)  # the user's overrides win
+  overrides = [f"{k}={v}" for k, v in kv.items()]
   total = int(kv["seeds"]) * int(kv["steps"])
   cases = {"workers=1 (vmapped)": 1, f"workers={a.workers}": a.workers}
   print(f"run.py {' '.join(overrides)}; {total} env steps in all per run; "
