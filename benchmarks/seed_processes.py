@@ -7,7 +7,7 @@ Each case is a whole `experiments/run.py` process (evaluations, checkpoints and 
 included, as a user runs it) with the overrides given (default: HIRO on pointswitchback, 4
 seeds, 24k env steps each), timed from start to exit, and its steady rate between its first
 and last evaluation (what a long sweep approaches: each seed process starts up and loads its
-programs, ~15 s here, which a short run feels). Every case runs once first, untimed, to
+programs, ~18 s here by wall minus steps over the steady rate, which a short run feels). Every case runs once first, untimed, to
 fill the persistent compilation cache, so the rounds time loading, not compiling. The rounds
 alternate between the cases, so the machine's drift falls on both alike. Prints every round's
 wall time and env steps/s (all seeds together), then each case's median and the median of its
