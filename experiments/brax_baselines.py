@@ -65,8 +65,8 @@ def check(cfg, blocks: int) -> dict:
 
 
 def run(cfg, blocks: int, out: str, t_start: float, on_rows) -> list[dict]:
-  """Trains cfg.seeds seeds one after another; calls on_rows(rows, seeds_done) after every
-  evaluation (rows: all so far) and returns the rows."""
+  """Trains cfg.seeds seeds one after another, each on its own `seconds` clock; calls
+  on_rows(rows, seeds_done) after every evaluation (rows: all so far) and returns the rows."""
   import numpy as np
   from omegaconf import OmegaConf
 
@@ -81,14 +81,17 @@ def run(cfg, blocks: int, out: str, t_start: float, on_rows) -> list[dict]:
   train = train_fn(cfg.algo)
   rows: list[dict] = []
   for s in range(cfg.seeds):
+    # each seed's `seconds` counts from its own start (seed 0's from the run's, compile
+    # included), as a seed process's under workers > 1, not from the seeds before it
+    seed_start = t_start if s == 0 else time.perf_counter()
 
-    def progress(step, metrics, s=s):
+    def progress(step, metrics, s=s, seed_start=seed_start):
       if step == 0:  # brax's evaluation before training; the other algorithms have none
         return
       m = {k: float(np.asarray(v)) for k, v in metrics.items()}
       losses = {k.split("/", 1)[1]: v for k, v in m.items() if k.startswith("training/")
                 and not k.endswith(("sps", "walltime"))}
-      seconds = round(time.perf_counter() - t_start, 2)
+      seconds = round(time.perf_counter() - seed_start, 2)
       for gi, g in enumerate(names):
         # goal gi is in 1 of every n_goals eval envs, so the mean over envs times n_goals is
         # the mean over that goal's episodes

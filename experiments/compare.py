@@ -6,7 +6,8 @@ Each OUT is a folder run.py wrote. Writes <out>/learning_curves.png and <out>/be
 and prints final and best success (mean, IQM, 95 % CI across seeds) per run and eval goal, and
 the time to success: how many seeds reached success >= 0.8 at some evaluation, and the median
 env steps and wall-clock minutes (the run's `seconds` column, compile included) of their first
-such evaluation. With two or more runs it then prints, per eval goal, each other run against the
+such evaluation, beside the run's clock (`results.clock_seeds`: how many seeds shared that
+clock; minutes compare only between runs with the same one). With two or more runs it then prints, per eval goal, each other run against the
 first: the difference in IQM final and best success (first minus other) with a bootstrap 95 %
 CI and the Mann-Whitney U test's p-value across seeds, and the time to success compared by a
 rank test (`results.time_to_success_difference`: seeds that never reached 0.8 rank last, both
@@ -26,11 +27,14 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import results  # noqa: E402
 
 
-def label_of(folder):
+def load_config(folder) -> dict:
   import yaml
   with open(os.path.join(folder, "config.yaml")) as f:
-    c = yaml.safe_load(f)
-  return f"{c['algo']} ({os.path.basename(os.path.normpath(folder))})"
+    return yaml.safe_load(f)
+
+
+def label_of(folder, config) -> str:
+  return f"{config['algo']} ({os.path.basename(os.path.normpath(folder))})"
 
 
 def time_to_success(summary, goal) -> tuple[int, str, str]:
@@ -57,7 +61,9 @@ def main(argv):
       if not os.path.exists(os.path.join(r, f)):
         print(f"compare.py: {r} is not a run folder (no {f})", file=sys.stderr)
         return 2
-  labels = [label_of(r) for r in a.runs]
+  configs = [load_config(r) for r in a.runs]
+  labels = [label_of(r, c) for r, c in zip(a.runs, configs)]
+  clocks = [results.clock_seeds(c) for c in configs]
   rows = [results.read_rows(os.path.join(r, "metrics.csv")) for r in a.runs]
   summaries = []
   for r in a.runs:
@@ -76,16 +82,23 @@ def main(argv):
   results.plot_learning_curves(list(zip(labels, rows)), os.path.join(a.out, "learning_curves.png"))
   results.plot_best_final(list(zip(labels, summaries)), os.path.join(a.out, "best_final.png"))
   print(f"{'run':34s} {'goal':8s} {'steps':>8s} {'seeds':>5s} {'final mean':>10s} {'IQM':>5s} "
-        f"{'95% CI':>11s} {'best mean':>9s} {'reached':>7s} {'steps to':>9s} {'min to':>7s}")
-  for label, s in zip(labels, summaries):
+        f"{'95% CI':>11s} {'best mean':>9s} {'reached':>7s} {'steps to':>9s} {'min to':>7s} {'clock':>5s}")
+  for label, s, clock in zip(labels, summaries, clocks):
     for g in s["final_success"]:
       f, b = s["stats"]["final_success"][g], s["stats"]["best_success"][g]
       n, steps, minutes = time_to_success(s, g)
       print(f"{label:34s} {g:8s} {s['step']:8d} {s['seeds']:5d} {f['mean']:10.2f} "
             f"{f['iqm']:5.2f} {f['ci95'][0]:5.2f}-{f['ci95'][1]:4.2f} {b['mean']:9.2f} "
-            f"{str(n) + '/' + str(s['seeds']):>7s} {steps:>9s} {minutes:>7s}")
+            f"{str(n) + '/' + str(s['seeds']):>7s} {steps:>9s} {minutes:>7s} "
+            f"{'?' if clock is None else str(clock):>5s}")
   print("reached: seeds with success >= 0.8 at some evaluation; steps to, min to: the median "
-        "over those seeds of the first such evaluation's env steps and wall-clock minutes")
+        "over those seeds of the first such evaluation's env steps and wall-clock minutes; "
+        "clock: how many seeds ran at once on the clock behind min to (1: a seed on its own, "
+        "e.g. a seed process of workers=N on its own core; N: N seeds vmapped in one program; "
+        "?: a pool of runs with different clocks, or one made before pools recorded them)")
+  if len(set(clocks)) > 1 or None in clocks:
+    print("min to: these runs' clocks differ or are unknown, so their minutes do not compare; "
+          "steps to does")
   if len(a.runs) > 1:
     print(f"\nagainst {labels[0]} ({labels[0]}'s IQM minus each run's, so > 0 where {labels[0]} "
           "is ahead; bootstrap 95 % CI; Mann-Whitney U p across seeds):")

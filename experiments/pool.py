@@ -13,9 +13,10 @@ lacks, and which changes rounding only); the pooled config.yaml lists each run's
 
 DIR gets what run.py writes (config.yaml, metrics.csv, summary.json, both plots) over all the
 pooled seeds, numbered in the order given; config.yaml's `pooled_from` names each run (its path
-as given), its root seed and its seeds' numbers here. The `seconds` column stays each run's own
-wall clock: minutes to success in a pool are comparable only where its runs ran the same number
-of seeds on like CPUs.
+as given), its root seed, its seeds' numbers here and its `clock_seeds` (`results.clock_seeds`: how many
+seeds ran at once on its clock). The `seconds` column stays each run's own wall clock: minutes
+to success in a pool are comparable only where its runs share `clock_seeds` and like CPUs, and
+compare.py marks a pool whose runs do not.
 """
 
 import argparse
@@ -103,7 +104,8 @@ def pool(folders, at_step=None, allow=()) -> tuple[dict, list[dict], dict]:
                       f"seeds={c['seeds']}: is the run finished?")
     rows += [{**r, "seed": r["seed"] + offset} for r in rs]
     pooled_from.append({"out": os.path.normpath(folder), "seed": c["seed"],
-                        "seeds": list(range(offset, offset + c["seeds"]))})
+                        "seeds": list(range(offset, offset + c["seeds"])),
+                        "clock_seeds": results.clock_seeds(c)})
     offset += c["seeds"]
   goals = list(dict.fromkeys(r["goal"] for r in rows))
   config = {**configs[0], "seeds": offset, "pooled_from": pooled_from}

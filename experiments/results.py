@@ -159,6 +159,22 @@ def first_success(rows, goal_names, seeds, threshold: float = FIRST_SUCCESS_THRE
   return out
 
 
+def clock_seeds(config: dict) -> int | None:
+  """How many seeds ran at once on the wall clock that a run's `seconds` column counts, from
+  its config.yaml: `seeds` for a vmapped run; 1 for a seed on its own (a seed process of
+  workers > 1, one core each; only_seed; a brax run, whose seeds run one after another, each on
+  its own clock); for a pool, the value its runs share, or None where they differ or where the
+  pool was made before pool.py recorded it. Minutes to success compare only between runs with
+  the same value (and like CPUs)."""
+  if "pooled_from" in config:
+    vals = {r.get("clock_seeds") for r in config["pooled_from"]}
+    return vals.pop() if len(vals) == 1 else None
+  if (config.get("workers", 1) > 1 or config.get("only_seed") is not None
+      or str(config["algo"]).startswith("brax_")):
+    return 1
+  return config["seeds"]
+
+
 def summarize(rows, goal_names, seeds) -> dict:
   """final_success and best_success per eval goal (lists over seeds), plus their statistics,
   and `first_success` (see there) with its threshold."""

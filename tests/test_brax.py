@@ -109,9 +109,13 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
   import brax_baselines
   real = brax_baselines.train_fn(algo)
   calls = []
+  # a clock that moves only inside brax's train: 50 s to start, 10 s per evaluation
+  clock = [0.0]
+  monkeypatch.setattr(brax_baselines.time, "perf_counter", lambda: clock[0])
 
   def fake_train(**kw):
     calls.append(kw)
+    clock[0] += 50.0
     assert kw["wrap_env_fn"] is envs.brax_wrap and kw["deterministic_eval"] is True
     assert kw["num_eval_envs"] == 3 * 4 and kw["num_evals"] == 3 and kw["episode_length"] == 100
     assert kw["eval_env"].env.config.mode == "eval" and kw["environment"].env.config.mode == "train"
@@ -120,6 +124,7 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
     for b, step in enumerate((2010, 4020)):
       m = {f"eval/episode_{c}_{i}": np.float32((i + 1) * (b + 1) * 0.05 + len(calls))
            for c in ("success", "any_success", "final_distance", "return") for i in range(3)}
+      clock[0] += 10.0
       kw["progress_fn"](step, {**m, "training/critic_loss": 0.5 * b, "training/sps": 1e3})
     return None, None, {}
 
@@ -144,6 +149,8 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
     for c in ("success", "any_success", "final_distance", "return"):
       assert r[c] == pytest.approx(want, rel=1e-6), (r, c)
     assert r["critic_loss"] == 0.5 * b and "sps" not in r
+    # each seed's clock starts at its own start, not at the run's (seed 1 would read 120, 130)
+    assert r["seconds"] == [60.0, 70.0][b]
   summary = json.loads((out / "summary.json").read_text())
   assert summary["final_success"]["16,16"] == pytest.approx([3 * (0.2 + 1), 3 * (0.2 + 2)])
   tb = results.read_tensorboard(str(out / "tensorboard" / "seed_1"))

@@ -58,12 +58,50 @@ def test_pooled_seeds_keep_their_results_and_sources(tmp_path, capsys):
   assert c["out"] == str(out)
   assert [(p["seed"], p["seeds"]) for p in c["pooled_from"]] == [(0, [0, 1]), (8, [2, 3, 4])]
   assert [p["out"] for p in c["pooled_from"]] == [a, b]  # as given
+  assert [p["clock_seeds"] for p in c["pooled_from"]] == [2, 3]  # 2 and 3 vmapped seeds
   assert (out / "learning_curves.png").stat().st_size > 0
   assert (out / "best_final.png").stat().st_size > 0
   assert "5 seeds from 2 runs" in capsys.readouterr().out
   # compare.py reads the pool as one run of 5 seeds
   assert compare.main([str(out), a, "--out", str(tmp_path / "cmp")]) == 0
-  assert "hiro (pooled)" in capsys.readouterr().out
+  table = capsys.readouterr().out
+  assert "hiro (pooled)" in table
+  # the pool's runs had 2 and 3 seeds on their clocks: its minutes are marked as not comparable
+  assert _clock_column(table, "hiro (pooled)") == {"?"}
+  assert _clock_column(table, "hiro (a)") == {"2"}
+  assert "clocks differ or are unknown" in table
+
+
+def _clock_column(table, label):
+  """The `clock` cells of compare.py's first table's rows for the run `label`."""
+  first = table.split("\nagainst ")[0]
+  return {l.split()[-1] for l in first.splitlines() if l.startswith(label)}
+
+
+@pytest.mark.parametrize("config,want", [
+    ({"algo": "hiro", "seeds": 8}, 8),  # vmapped, made before `workers` existed
+    ({"algo": "hiro", "seeds": 8, "workers": 1, "only_seed": None}, 8),
+    ({"algo": "hiro", "seeds": 8, "workers": 2, "only_seed": None}, 1),  # a process per seed
+    ({"algo": "hiro", "seeds": 1, "workers": 1, "only_seed": 3}, 1),
+    ({"algo": "brax_sac", "seeds": 4, "workers": 1}, 1),  # one seed after another
+    ({"algo": "hiro", "pooled_from": [{"clock_seeds": 1}, {"clock_seeds": 1}]}, 1),
+    ({"algo": "hiro", "pooled_from": [{"clock_seeds": 8}, {"clock_seeds": 4}]}, None),
+    ({"algo": "hiro", "pooled_from": [{"out": "made before clock_seeds"}]}, None),
+])
+def test_clock_seeds(config, want):
+  assert results.clock_seeds(config) == want
+
+
+def test_runs_with_one_clock_compare_their_minutes(tmp_path, capsys):
+  """Pools of seed processes (workers=2) keep clock 1 and compare.py prints no warning."""
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5], [0.0, 0.0]], workers=2)
+  b = _run(tmp_path / "b", 8, [[0.2, 1.0]], workers=2)
+  c = _run(tmp_path / "c", 1, [[0.2, 1.0]], workers=2)
+  assert pool.main([a, b, "--out", str(tmp_path / "ab")]) == 0
+  assert compare.main([str(tmp_path / "ab"), c, "--out", str(tmp_path / "cmp")]) == 0
+  table = capsys.readouterr().out
+  assert _clock_column(table, "hiro (ab)") == _clock_column(table, "hiro (c)") == {"1"}
+  assert "clocks differ" not in table
 
 
 def test_at_step_pools_a_run_stopped_early(tmp_path):

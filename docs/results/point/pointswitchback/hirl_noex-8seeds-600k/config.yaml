@@ -67,31 +67,39 @@ pooled_from:
   seed: 0
   seeds:
   - 0
+  clock_seeds: 1
 - out: /work/runs/s14/hirl_noex/seed1
   seed: 1
   seeds:
   - 1
+  clock_seeds: 1
 - out: /work/runs/s14/hirl_noex/seed2
   seed: 2
   seeds:
   - 2
+  clock_seeds: 1
 - out: /work/runs/s14/hirl_noex/seed3
   seed: 3
   seeds:
   - 3
+  clock_seeds: 1
 - out: /work/runs/s14/hirl_noex/seed4
   seed: 4
   seeds:
   - 4
+  clock_seeds: 1
 - out: /work/runs/s14/hirl_noex/seed5
   seed: 5
   seeds:
   - 5
+  clock_seeds: 1
 - out: /work/runs/s14/hirl_noex/seed6
   seed: 6
   seeds:
   - 6
+  clock_seeds: 1
 - out: /work/runs/s14/hirl_noex/seed7
   seed: 7
   seeds:
   - 7
+  clock_seeds: 1

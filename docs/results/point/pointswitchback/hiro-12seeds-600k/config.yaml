@@ -73,6 +73,7 @@ pooled_from:
   - 5
   - 6
   - 7
+  clock_seeds: 8
 - out: hiro-seed8-4seeds-600k
   seed: 8
   seeds:
@@ -80,6 +81,7 @@ pooled_from:
   - 9
   - 10
   - 11
+  clock_seeds: 4
 pooled_differences:
   train.shared_first_layer:
   - null

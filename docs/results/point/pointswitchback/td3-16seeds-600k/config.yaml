@@ -74,6 +74,7 @@ pooled_from:
   - 5
   - 6
   - 7
+  clock_seeds: 8
 - out: docs/results/point/pointswitchback/td3-seed8-8seeds-600k
   seed: 8
   seeds:
@@ -85,3 +86,4 @@ pooled_from:
   - 13
   - 14
   - 15
+  clock_seeds: 1
