@@ -64,6 +64,7 @@ def main(argv):
   configs = [load_config(r) for r in a.runs]
   labels = [label_of(r, c) for r, c in zip(a.runs, configs)]
   clocks = [results.clock_seeds(c) for c in configs]
+  w = max(34, *map(len, labels))  # the run column's width
   rows = [results.read_rows(os.path.join(r, "metrics.csv")) for r in a.runs]
   summaries = []
   for r in a.runs:
@@ -81,13 +82,13 @@ def main(argv):
   os.makedirs(a.out, exist_ok=True)
   results.plot_learning_curves(list(zip(labels, rows)), os.path.join(a.out, "learning_curves.png"))
   results.plot_best_final(list(zip(labels, summaries)), os.path.join(a.out, "best_final.png"))
-  print(f"{'run':34s} {'goal':8s} {'steps':>8s} {'seeds':>5s} {'final mean':>10s} {'IQM':>5s} "
+  print(f"{'run':{w}s} {'goal':8s} {'steps':>8s} {'seeds':>5s} {'final mean':>10s} {'IQM':>5s} "
         f"{'95% CI':>11s} {'best mean':>9s} {'reached':>7s} {'steps to':>9s} {'min to':>7s} {'clock':>5s}")
   for label, s, clock in zip(labels, summaries, clocks):
     for g in s["final_success"]:
       f, b = s["stats"]["final_success"][g], s["stats"]["best_success"][g]
       n, steps, minutes = time_to_success(s, g)
-      print(f"{label:34s} {g:8s} {s['step']:8d} {s['seeds']:5d} {f['mean']:10.2f} "
+      print(f"{label:{w}s} {g:8s} {s['step']:8d} {s['seeds']:5d} {f['mean']:10.2f} "
             f"{f['iqm']:5.2f} {f['ci95'][0]:5.2f}-{f['ci95'][1]:4.2f} {b['mean']:9.2f} "
             f"{str(n) + '/' + str(s['seeds']):>7s} {steps:>9s} {minutes:>7s} "
             f"{'?' if clock is None else str(clock):>5s}")
@@ -105,7 +106,7 @@ def main(argv):
     if min(s["seeds"] for s in summaries) < 5:
       print("(fewer than 5 seeds in a run: its bootstrap CI understates the uncertainty; "
             "the rank test's p is the figure to read, and with 2 seeds against 2 it is never small)")
-    print(f"{'run':34s} {'goal':8s} {'final diff':>10s} {'95% CI':>13s} {'p':>6s} "
+    print(f"{'run':{w}s} {'goal':8s} {'final diff':>10s} {'95% CI':>13s} {'p':>6s} "
           f"{'best diff':>9s} {'95% CI':>13s} {'p':>6s} {'reached':>9s} {'p':>6s} {'Fisher p':>8s}")
     for label, s in zip(labels[1:], summaries[1:]):
       for g in s["final_success"]:
@@ -121,7 +122,7 @@ def main(argv):
         n0, n1 = t["reached"]
         cells.append(f"{n0}/{summaries[0]['seeds']}:{n1}/{s['seeds']} {t['p']:6.3f} "
                      f"{t['fisher_p']:8.3f}")
-        print(f"{label:34s} {g:8s} {cells[0]:>31s} {cells[1]:>30s} {cells[2]:>25s}")
+        print(f"{label:{w}s} {g:8s} {cells[0]:>31s} {cells[1]:>30s} {cells[2]:>25s}")
     print("reached, p: seeds of the first run and of this one with success >= 0.8 by the "
           "shorter run's last evaluation, and the rank test's p on the steps to get there "
           "(never = last); Fisher p: Fisher's exact test on those counts alone")
