@@ -1,0 +1,104 @@
+"""Success by env steps since HiRL's last merge: does θ_h ← βθ_s + (1 − β)θ_h set the high level back?
+
+    python experiments/merge_dips.py OUT1 OUT2 ... [--goal G ...] [--every N]
+
+Each OUT is a folder run.py wrote. Merges end HiRL's phases at t_init + k t_student, k = 1 ..
+⌊(budget − t_init) / t_student⌋ (`Trainer.n_phases`; the budget is `steps` rounded up to whole
+evaluation blocks), read from the run's config.yaml. For every
+evaluation after the first merge this takes the env steps since the last merge before or at it,
+and prints, per such offset, the mean success over the chosen eval goals, seeds and evaluations,
+with the number of (seed, goal, evaluation) rows behind it. A run without merges (hiro, td3) is
+read on the phase clock its config's t_init and t_student would give: a control with no merges at
+those steps. `--every N` also splits the run into windows of N env steps (β falls from
+beta_start to beta_end over the merges, so later windows merge with a smaller β).
+"""
+
+import argparse
+import collections
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import results  # noqa: E402
+
+
+def merge_steps(t_init: int, t_student: int, total_steps: int) -> list[int]:
+  """The env steps at which HiRL's phases end and their students are merged."""
+  n = max((total_steps - t_init) // t_student, 0)
+  return [t_init + k * t_student for k in range(1, n + 1)]
+
+
+def run_merge_steps(c: dict) -> list[int]:
+  """merge_steps of a run from its config.yaml (as a dict): its budget is `steps` rounded up to
+  whole evaluation blocks, as the runner trains it (hirl_jax.runs.build_from_config)."""
+  total = -(-c["steps"] // c["eval_every"]) * c["eval_every"]
+  return merge_steps(c["train"]["t_init"], c["train"]["t_student"], total)
+
+
+def by_offset(rows, merges, goals, every=None) -> dict:
+  """{(window, offset): (mean success, rows)} over the rows of `goals` evaluated at or after the
+  first merge; offset = step minus the last merge at or before it; window = step // every (0
+  without `every`)."""
+  cells = collections.defaultdict(list)
+  merges = sorted(merges)
+  for r in rows:
+    if r["goal"] not in goals or not merges or r["step"] < merges[0]:
+      continue
+    last = max(m for m in merges if m <= r["step"])
+    window = r["step"] // every if every else 0
+    cells[(window, r["step"] - last)].append(r["success"])
+  return {k: (float(np.mean(v)), len(v)) for k, v in sorted(cells.items())}
+
+
+def main(argv):
+  p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  p.add_argument("runs", nargs="+")
+  p.add_argument("--goal", action="append", default=[],
+                 help="an eval goal to pool, e.g. --goal 32,0 --goal 32,-16 (default: all of "
+                      "the run's)")
+  p.add_argument("--every", type=int, default=None,
+                 help="also split by windows of this many env steps")
+  a = p.parse_args(argv)
+  if a.every is not None and a.every <= 0:
+    print(f"merge_dips.py: --every {a.every}: must be a positive number of env steps",
+          file=sys.stderr)
+    return 2
+  import yaml
+  for folder in a.runs:
+    for f in ("config.yaml", "metrics.csv"):
+      if not os.path.exists(os.path.join(folder, f)):
+        print(f"merge_dips.py: {folder} is not a run folder (no {f})", file=sys.stderr)
+        return 2
+  for folder in a.runs:
+    with open(os.path.join(folder, "config.yaml")) as f:
+      c = yaml.safe_load(f)
+    rows = results.read_rows(os.path.join(folder, "metrics.csv"))
+    names = list(dict.fromkeys(r["goal"] for r in rows))
+    goals = a.goal or names
+    unknown = [g for g in goals if g not in names]
+    if unknown:
+      print(f"merge_dips.py: --goal {' '.join(unknown)}: not an eval goal of {folder} "
+            f"({'; '.join(names)})", file=sys.stderr)
+      return 2
+    t = c["train"]
+    merges = run_merge_steps(c)
+    what = "merges" if c["algo"].startswith("hirl") else "phase ends with no merge (a control)"
+    print(f"{c['algo']} ({os.path.basename(os.path.normpath(folder))}), {c['seeds']} seeds, "
+          f"goals {'; '.join(goals)}; {len(merges)} {what} every {t['t_student']} steps from "
+          f"{merges[0] if merges else '-'}")
+    table = by_offset(rows, merges, set(goals), a.every)
+    if not table:
+      print("  no evaluation after the first merge")
+    print(f"  {'window' if a.every else '':>16s} {'steps since merge':>17s} {'success':>8s} "
+          f"{'rows':>5s}")
+    for (w, off), (m, n) in table.items():
+      win = f"{w * a.every}-{(w + 1) * a.every}" if a.every else ""
+      print(f"  {win:>16s} {off:17d} {m:8.2f} {n:5d}")
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(main(sys.argv[1:]))
