@@ -9,7 +9,9 @@ For a hierarchy, `act` picks a subgoal with the high level every c steps and ret
 level's action; `carry` holds the subgoal between calls (start each episode from `init()`).
 A brax run's folder (algo=brax_sac, brax_ppo) loads the same way, through brax's own
 checkpoint loader: `act` is brax's deterministic policy on the task's obs and goal, with its
-[-1, 1] action scaled to the control range as `envs.to_brax` does.
+[-1, 1] action scaled to the control range as `envs.to_brax` does. A `workers=N` run's folder
+loads seed i from its own run folder, out/seed-i/ (which `load_policy` and `load_state` also
+read directly, as the 1-seed run it is).
 """
 
 from __future__ import annotations
@@ -85,12 +87,18 @@ def load_state(out: str, step: int | None = None):
   if str(c["algo"]).startswith("brax_"):
     raise ValueError(f"{out!r}: algo={c['algo']} is brax's; its checkpoints hold brax's "
                      f"parameters, not a TrainState (hirl_jax.load_policy loads its policy)")
+  if c.get("workers", 1) > 1:
+    raise ValueError(f"{out!r} is a workers={c['workers']} run: each seed's checkpoints are in "
+                     f"its own run folder, {os.path.join(out, 'seed-<i>')} (load_state that; "
+                     f"load_policy({out!r}, seed=i) does)")
   env, trainer, hyper, _ = build_from_config(c)
   ckpt = os.path.abspath(os.path.join(out, "checkpoints"))
   step = latest_checkpoint(ckpt) if step is None else step
   if step is None:
     raise ValueError(f"{out!r} holds no complete checkpoint")
   keys = jax.random.split(jax.random.PRNGKey(c["seed"]), c["seeds"])
+  if c.get("only_seed") is not None:  # one seed of a workers=N run: its state holds that seed
+    keys = keys[c["only_seed"]:c["only_seed"] + 1]
   abstract = jax.eval_shape(jax.vmap(trainer.init, in_axes=(0, None)), keys, hyper)
   with ocp.CheckpointManager(ckpt) as m:
     state = from_checkpoint(m, step, abstract)
@@ -124,6 +132,10 @@ def load_policy(out: str, seed: int = 0, step: int | None = None) -> Policy:
   c = read_config(out)
   if str(c["algo"]).startswith("brax_"):
     return _load_brax_policy(out, c, seed, step)
+  if c.get("workers", 1) > 1:  # a workers=N run: seed i is its own run in out/seed-i
+    _check_seed(out, seed, c["seeds"])
+    return dataclasses.replace(load_policy(os.path.join(out, f"seed-{seed}"), 0, step),
+                               seed=seed)
   env, trainer, state, step = load_state(out, step)
   _check_seed(out, seed, jax.tree.leaves(state)[0].shape[0])
   st = jax.tree.map(lambda x: x[seed], state)

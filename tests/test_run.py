@@ -623,6 +623,33 @@ def test_workers_run_each_seed_as_its_own_run_with_the_vmapped_streams(workers_r
   assert OmegaConf.load(workers_run / "config.yaml").workers == 2
 
 
+def test_load_policy_and_render_read_a_workers_run(workers_run):
+  """load_policy(out, seed=i) of a workers run is seed i's own folder's policy (its only seed),
+  and load_state names the seed folders instead of failing on the missing checkpoints."""
+  import jax
+  import numpy as np
+
+  from hirl_jax import load_policy, runs
+  for i in (0, 1):
+    p = load_policy(str(workers_run), seed=i)
+    _, _, state, step = runs.load_state(str(workers_run / f"seed-{i}"))
+    assert p.seed == i and p.checkpoint == step and jax.tree.leaves(state)[0].shape[0] == 1
+    for a, b in zip(jax.tree.leaves(p.state), jax.tree.leaves(state)):
+      np.testing.assert_array_equal(a, b[0])
+    goal = p.env.eval_goals[0]
+    obs = p.trainer._reset(jax.random.PRNGKey(0), goal).obs
+    action, _ = p.act(p.init(), obs, goal)
+    assert np.isfinite(np.asarray(action)).all()
+  a0, a1 = (jax.tree.leaves(load_policy(str(workers_run), seed=i).state.lo.actor)[0]
+            for i in (0, 1))
+  assert not np.array_equal(a0, a1)  # two seeds, two policies
+  with pytest.raises(ValueError, match="seeds 0..1"):
+    load_policy(str(workers_run), seed=2)
+  with pytest.raises(ValueError, match="seed-<i>"):
+    runs.load_state(str(workers_run))
+  assert render.main([str(workers_run), "--seed", "1", "--every", "10", "--size", "64"]) == 0
+
+
 def test_workers_resume_keeps_finished_seeds_and_resumes_the_others(workers_run, tmp_path,
                                                                      monkeypatch, capsys):
   """A workers run whose seed 1 stopped after its first checkpoint: resume=true leaves seed 0
