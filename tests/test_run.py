@@ -650,6 +650,35 @@ def test_load_policy_and_render_read_a_workers_run(workers_run):
   assert render.main([str(workers_run), "--seed", "1", "--every", "10", "--size", "64"]) == 0
 
 
+def test_high_critic_probe_on_the_tiny_run(tiny_run, capsys):
+  """experiments/high_critic.py: the high level's subgoal and Q at each eval goal's start are
+  the restored networks' own, and the grid's range holds a grid corner's Q."""
+  import jax
+  import jax.numpy as jnp
+  import numpy as np
+
+  import high_critic
+  from hirl_jax import load_policy
+  rows = high_critic.probe(str(tiny_run), 0, grid=3)
+  p = load_policy(str(tiny_run), 0)
+  nets = p.trainer.hi_nets
+  assert [r["goal"] for r in rows] == np.asarray(p.env.eval_goals).tolist()
+  for r, goal in zip(rows, p.env.eval_goals):
+    flat = jnp.concatenate([p.trainer._reset(jax.random.PRNGKey(0), goal).obs, goal])[None]
+    a = nets.act(p.state.hi.actor, flat)
+    q1, q2 = nets.q(p.state.hi.critic, flat, a)
+    np.testing.assert_allclose(r["subgoal"], np.asarray(a[0]), rtol=1e-6)
+    np.testing.assert_allclose([r["q1"], r["q2"]], [float(q1[0]), float(q2[0])], rtol=1e-5)
+    corner = np.asarray(a).copy()
+    corner[0, :2] = -np.asarray(nets.high)[:2]
+    qc = float(nets.q1(p.state.hi.critic, flat, jnp.asarray(corner))[0])
+    assert r["grid_min"] - 1e-5 <= qc <= r["grid_max"] + 1e-5
+  assert high_critic.main([str(tiny_run), "--grid", "3"]) == 0
+  assert len(capsys.readouterr().out.splitlines()) == len(rows)
+  assert high_critic.main([str(tiny_run), "--grid", "1"]) == 2
+  assert "--grid 1" in capsys.readouterr().err
+
+
 def test_workers_resume_keeps_finished_seeds_and_resumes_the_others(workers_run, tmp_path,
                                                                      monkeypatch, capsys):
   """A workers run whose seed 1 stopped after its first checkpoint: resume=true leaves seed 0
