@@ -86,7 +86,8 @@ def main(argv):
     t = c["train"]
     merges = run_merge_steps(c)
     what = "merges" if c["algo"].startswith("hirl") else "phase ends with no merge (a control)"
-    print(f"{c['algo']} ({os.path.basename(os.path.normpath(folder))}), {c['seeds']} seeds, "
+    seeds = len({r["seed"] for r in rows})  # a workers run's finished seeds, not its config's
+    print(f"{c['algo']} ({os.path.basename(os.path.normpath(folder))}), {seeds} seeds, "
           f"goals {'; '.join(goals)}; {len(merges)} {what} every {t['t_student']} steps from "
           f"{merges[0] if merges else '-'}")
     table = by_offset(rows, merges, set(goals), a.every)

@@ -51,12 +51,12 @@ def test_main_on_a_run_folder_and_its_refusals(tmp_path, capsys):
   d = tmp_path / "run"
   d.mkdir()
   (d / "config.yaml").write_text(yaml.safe_dump(
-      {"algo": "hirl", "seeds": 2, "steps": 24, "eval_every": 2,
+      {"algo": "hirl", "seeds": 8, "steps": 24, "eval_every": 2,  # 2 of 8 seeds finished
        "train": {"t_init": 0, "t_student": 10}}))
   results.write_csv(str(d / "metrics.csv"), [{**r, "seconds": 1.0} for r in _rows()])
   assert merge_dips.main([str(d), "--goal", "a"]) == 0
   out = capsys.readouterr().out
-  assert "2 merges every 10 steps from 10" in out
+  assert "hirl (run), 2 seeds, goals a; 2 merges every 10 steps from 10" in out
   lines = [l.split() for l in out.splitlines()[2:]]
   assert lines == [["0", "0.00", "4"], ["2", "1.00", "4"], ["4", "0.75", "2"]]
   assert merge_dips.main([str(d), "--goal", "a", "--goal", "zz"]) == 2
