@@ -51,7 +51,8 @@ class TD3Nets:
   high: tuple[float, ...]
   hidden: Sequence[int] = (300, 300)
   loss: str = "mse"
-  q_bound: float | None = None  # critics in [-q_bound, 0] (HAC)
+  q_bound: float | None = None  # critics in [-q_bound, 0] (HAC), TD targets clipped to it
+  q_init: float | None = None  # a bounded critic's value at initialisation (td3.TwinCritic)
   use_targets: bool = True  # False: TD targets from the online networks (HAC)
   fused_critic: bool = False  # the twin critics' layers stacked, one op each (td3.TwinCritic)
 
@@ -61,7 +62,7 @@ class TD3Nets:
 
   @property
   def critic(self) -> td3.TwinCritic:
-    return td3.TwinCritic(tuple(self.hidden), self.q_bound, self.fused_critic)
+    return td3.TwinCritic(tuple(self.hidden), self.q_bound, self.fused_critic, self.q_init)
 
   @property
   def lo(self) -> jax.Array:
@@ -120,13 +121,16 @@ class Batch:
 def td3_target(nets: TD3Nets, st: TD3State, batch: Batch, key: jax.Array,
                hp: TD3Hyper) -> jax.Array:
   """y = r + gamma d min_i Q'_i(s', clip(pi'(s') + clip(eps)))  (TD3's target, eq. 10 of
-  Fujimoto et al.)."""
+  Fujimoto et al.). A bounded critic's target is clipped to its range [-q_bound, 0], as HAC's
+  reference does: a target the critic cannot reach would only drive its sigmoid into
+  saturation."""
   actor, critic = ((st.actor_target, st.critic_target) if nets.use_targets
                    else (st.actor, st.critic))
   a_next = td3.target_policy_action(nets.act(actor, batch.next_obs), key,
                                     hp.policy_noise, hp.noise_clip, nets.lo, nets.hi)
   q1, q2 = nets.q(critic, batch.next_obs, a_next)
-  return td3.td_target(batch.reward, batch.discount, q1, q2, hp.gamma)
+  y = td3.td_target(batch.reward, batch.discount, q1, q2, hp.gamma)
+  return y if nets.q_bound is None else jnp.clip(y, -nets.q_bound, 0.0)
 
 
 def critic_step(nets: TD3Nets, st: TD3State, batch: Batch, key: jax.Array, hp: TD3Hyper,

@@ -60,6 +60,8 @@ def build_from_config(c: dict):
   from hirl_jax.train import Hyper, TrainConfig, make_train
 
   train_kw = {k: tuple(v) if isinstance(v, list) else v for k, v in c["train"].items()}
+  # configs written before HAC's critics had an initialisation offset (session 16) had none
+  train_kw.setdefault("hac_q_init", None)
   hyper_kw = dict(c["hyper"])
   env = envs.make(c["env"], **dict(c.get("env_overrides") or {}))
   blocks = -(-c["steps"] // c["eval_every"])  # the budget rounded up to whole eval blocks

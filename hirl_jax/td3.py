@@ -5,6 +5,7 @@ Each loss is a function of arrays and params that other JAX code can import and 
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import flax.linen as nn
@@ -60,7 +61,9 @@ def actor_after_first_layer(actor: Actor, params, pre: jax.Array, low, high) -> 
 
 class TwinCritic(nn.Module):
   """Q1(s, a), Q2(s, a): two independent MLPs on [s, a]. With `bound` = H the outputs are
-  -H sigmoid(f), i.e. in [-H, 0] (HAC's bounded critic).
+  -H sigmoid(f + offset), i.e. in [-H, 0] (HAC's bounded critic); with `q_init` the offset
+  makes a critic whose MLP outputs f = 0 read q_init (HAC's optimistic initialisation near 0),
+  without it the offset is 0 (Q = -H / 2 at f = 0).
 
   `fused=True` keeps the two MLPs' params stacked on a leading axis of 2 under "q" (flax
   `nn.vmap`), so each layer of both critics is one XLA op: the first layer, whose input both
@@ -73,6 +76,7 @@ class TwinCritic(nn.Module):
   hidden: Sequence[int] = (300, 300)
   bound: float | None = None
   fused: bool = False
+  q_init: float | None = None
 
   @nn.compact
   def __call__(self, obs, action):
@@ -85,12 +89,24 @@ class TwinCritic(nn.Module):
     else:
       q1 = MLP(self.hidden, 1, name="q1")(x)[..., 0]
       q2 = MLP(self.hidden, 1, name="q2")(x)[..., 0]
-    return _bounded(q1, self.bound), _bounded(q2, self.bound)
+    return _bounded(q1, self.bound, self.q_init), _bounded(q2, self.bound, self.q_init)
 
 
-def _bounded(q, bound):
-  """-bound sigmoid(q) (HAC's critic range [-bound, 0]); q itself when bound is None."""
-  return q if bound is None else -bound * nn.sigmoid(q)
+def bounded_offset(bound: float, q_init: float | None) -> float:
+  """The logit offset o with -bound sigmoid(o) = q_init (0 without q_init): HAC's reference
+  critic starts near q_init = -0.067 instead of at -bound / 2."""
+  if q_init is None:
+    return 0.0
+  if not -bound < q_init < 0:
+    raise ValueError(f"q_init={q_init!r}: must lie strictly inside the critic's range "
+                     f"(-{bound}, 0)")
+  return -math.log(bound / -q_init - 1.0)
+
+
+def _bounded(q, bound, q_init=None):
+  """-bound sigmoid(q + offset) (HAC's critic range [-bound, 0], `bounded_offset`); q itself
+  when bound is None."""
+  return q if bound is None else -bound * nn.sigmoid(q + bounded_offset(bound, q_init))
 
 
 def twin_q1(critic: TwinCritic, params, obs, action):
@@ -99,7 +115,7 @@ def twin_q1(critic: TwinCritic, params, obs, action):
   p = (jax.tree.map(lambda w: w[0], params["params"]["q"]) if critic.fused
        else params["params"]["q1"])
   q = MLP(critic.hidden, 1).apply({"params": p}, x)[..., 0]
-  return _bounded(q, critic.bound)
+  return _bounded(q, critic.bound, critic.q_init)
 
 
 def fuse_twin_params(plain):

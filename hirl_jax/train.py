@@ -68,6 +68,9 @@ class TrainConfig:
   multi_policy: bool = True  # eq. 12: the student proposes subgoals (False for hirl_noex)
   recent_window: int = 10_000  # hirl_norelabel: the student samples the newest high transitions
   merge_targets: bool = True  # eq. 10-11 merge applied to the target networks as well
+  # HAC (SPEC §4): each bounded critic's value at initialisation, as HAC's reference sets it
+  # (its critic.py: q_init = -0.067, an optimistic start near 0); None starts at -H / 2
+  hac_q_init: float | None = -0.067
   fused_critics: bool = False  # twin critics as one stacked network (same maths; td3.TwinCritic)
   shared_first_layer: bool = True  # the correction's first layer from per-step and per-candidate
   # parts, not from 100x10x10 built inputs (same maths up to rounding; hiro.correction_first_layer)
@@ -167,11 +170,13 @@ class Trainer:
       episodes = env.config.episode_length
       self.lo_nets = TD3Nets(obs + g, env.action_size, act_lo, act_hi, cfg.hidden_lo,
                              cfg.critic_loss, q_bound=float(cfg.c) if is_hac else None,
-                             use_targets=not is_hac, fused_critic=cfg.fused_critics)
+                             q_init=cfg.hac_q_init if is_hac else None, use_targets=not is_hac,
+                             fused_critic=cfg.fused_critics)
       self.hi_nets = TD3Nets(obs + self.task_goal_size, g, tuple(-lim), tuple(lim), cfg.hidden_hi,
                              cfg.critic_loss,
                              q_bound=float(episodes // cfg.c) if is_hac else None,
-                             use_targets=not is_hac, fused_critic=cfg.fused_critics)
+                             q_init=cfg.hac_q_init if is_hac else None, use_targets=not is_hac,
+                             fused_critic=cfg.fused_critics)
     else:
       self.lo_nets = TD3Nets(obs + self.task_goal_size, env.action_size, act_lo, act_hi,
                              cfg.hidden_lo, cfg.critic_loss, fused_critic=cfg.fused_critics)
@@ -708,6 +713,9 @@ def _validate(env, cfg: TrainConfig) -> None:
           f"{cfg.total_steps}: no student phase would fit the run")
     if not 0 < cfg.recent_window <= cfg.buffer_size:
       bad("recent_window", cfg.recent_window, f"must be in [1, buffer_size={cfg.buffer_size}]")
+  if cfg.algo == "hac" and cfg.hac_q_init is not None and not -cfg.c < cfg.hac_q_init < 0:
+    bad("hac_q_init", cfg.hac_q_init, f"must be null or inside the low level's critic range "
+        f"(-c, 0) = (-{cfg.c}, 0)")
   if cfg.hierarchical:
     goal_dims_and_limits(env, cfg.goal_space)
     if not hasattr(env, "task"):
@@ -719,6 +727,8 @@ def config_for_algo(algo: str, **overrides) -> TrainConfig:
   if algo not in ALGOS:
     raise ValueError(f"algo={algo!r}: allowed: {list(ALGOS)}")
   base = {"relabel": not algo.endswith("_norelabel"), "multi_policy": algo != "hirl_noex"}
-  if algo == "hac":  # HAC relabels by hindsight, not by HIRO's correction; goals are positions
-    base.update(relabel=False, goal_space="xy")
+  if algo == "hac":  # HAC relabels by hindsight, not by HIRO's correction; goals are positions;
+    # its reference's critic loss is the squared TD error (critic.py), which a bounded critic
+    # needs: the Huber loss caps the gradient the sigmoid then shrinks (docs/results/point/README.md)
+    base.update(relabel=False, goal_space="xy", critic_loss="mse")
   return TrainConfig(algo=algo, **{**base, **overrides})

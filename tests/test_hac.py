@@ -1,13 +1,21 @@
 """HAC (SPEC §4): hindsight action and goal transitions, subgoal testing, bounded critics."""
 
+import os
+import sys
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 import quick
 from doubles import FreePointMaze
-from hirl_jax import hac
+from hirl_jax import hac, td3
+from hirl_jax.agent import Batch, TD3Hyper, TD3Nets, td3_init, td3_target
 from hirl_jax.train import Hyper, config_for_algo, make_train
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                "experiments"))
+import run  # noqa: E402
 
 DIMS = jnp.arange(2)
 LIM = jnp.array([10.0, 10.0])
@@ -92,3 +100,52 @@ def test_hac_trains_with_bounded_critics():
   h = 100 // 10
   assert float(jnp.min(q1)) >= -h and float(jnp.max(q1)) <= 0.0
   assert st.hi.critic_target is not None and tr.hi_nets.use_targets is False
+
+
+def test_bounded_critic_starts_at_q_init_and_clips_its_targets():
+  """HAC's reference critic (critic.py): -H sigmoid(f + offset) reads q_init where its MLP
+  outputs f = 0, and its TD targets are clipped to [-H, 0]."""
+  for q_init in (-0.067, -3.0):
+    crit = td3.TwinCritic((8,), bound=10.0, q_init=q_init)
+    p = crit.init(jax.random.PRNGKey(0), jnp.zeros((1, 3)), jnp.zeros((1, 2)))
+    p = jax.tree.map(jnp.zeros_like, p)  # f = 0 for every input
+    q1, q2 = crit.apply(p, jnp.ones((4, 3)), jnp.ones((4, 2)))
+    np.testing.assert_allclose(q1, q_init, rtol=1e-5)
+    np.testing.assert_allclose(q2, q_init, rtol=1e-5)
+  assert td3.bounded_offset(10.0, None) == 0.0  # no q_init: -H / 2 at f = 0
+  nets = TD3Nets(3, 2, (-1.0, -1.0), (1.0, 1.0), (8,), "mse", q_bound=10.0, q_init=-0.067,
+                 use_targets=False)
+  st = td3_init(nets, jax.random.PRNGKey(1), TD3Hyper())
+  obs = jnp.ones((3, 3))
+  b = Batch(obs=obs, action=jnp.zeros((3, 2)), reward=jnp.array([-25.0, 0.0, -1.0]),
+            next_obs=obs, discount=jnp.array([0.0, 0.0, 1.0]))
+  y = np.asarray(td3_target(nets, st, b, jax.random.PRNGKey(2), TD3Hyper()))
+  assert y[0] == -10.0 and y[1] == 0.0  # a penalty below the range is clipped to -H
+  assert -10.0 <= y[2] < -1.0
+  unclipped = TD3Nets(3, 2, (-1.0, -1.0), (1.0, 1.0), (8,), "mse", use_targets=False)
+  st_u = td3_init(unclipped, jax.random.PRNGKey(1), TD3Hyper())
+  assert float(td3_target(unclipped, st_u, b, jax.random.PRNGKey(2), TD3Hyper())[0]) == -25.0
+
+
+def test_hac_learns_the_point_mazes_first_goal():
+  """HAC as the runner builds it (`env=pointmaze algo=hac`: the reference's squared TD error
+  and optimistic critic initialisation, 4 envs, 128-128) on the real MJX point U-maze: success
+  >= 0.8 at (16, 0) in at least 2 of the last 3 evaluations of a 20k-step run, none at the
+  first (4k), and a high-level actor loss -Q1(s, pi_h(s)) above 0.5 in the last 3 blocks.
+
+  Before session 16 (Huber loss, critics starting at -H / 2) HAC's high critic saturated at 0
+  within 6k steps on this maze: the actor loss was ~1e-4 from then on and success 0 at every
+  goal to 48k (docs/results/point/README.md, HAC). With the reference's loss and offset, seeds
+  0-3 of this run reached 0.8 at (16, 0) by 8k, 12k, never (seed 1: 0.5 at 16k) and 12k steps;
+  flat TD3 and HIRO need ~20k."""
+  cfg = run.compose(["env=pointmaze", "algo=hac", "steps=20000", "eval_every=4000",
+                     "eval_episodes=10"])
+  env, trainer, hyper, _ = run.build(cfg)
+  assert trainer.cfg.critic_loss == "mse" and trainer.hi_nets.q_init == -0.067
+  _, m = jax.jit(trainer.train)(jax.random.PRNGKey(0), hyper)
+  succ = np.asarray(m["success"])[:, env.eval_goal_names.index("16,0")]
+  assert succ[0] == 0.0, succ
+  assert (succ[-3:] >= 0.8).sum() >= 2, succ
+  assert (np.asarray(m["hi_actor"])[-3:] > 0.5).all(), m["hi_actor"]
+  for k in ("lo_critic", "lo_actor", "hi_critic", "hi_actor"):
+    assert np.isfinite(np.asarray(m[k])).all()

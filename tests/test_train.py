@@ -221,7 +221,8 @@ def _check_collected(trainer, st, scale):
     (dict(algo="nope"), "algo"), (dict(eval_every=810), "eval_every"),
     (dict(batch_size=5000), "batch_size"), (dict(num_envs=0), "num_envs"),
     (dict(goal_space="xyz"), "goal_space"), (dict(update_ratio=0.3), "update_ratio"),
-    (dict(c=7), "c")])
+    (dict(c=7), "c"), (dict(algo="hac", relabel=False, goal_space="xy", hac_q_init=-10.0),
+                       "hac_q_init")])
 def test_bad_config_names_the_key(change, key):
   base = dict(total_steps=1_600, eval_every=800, num_envs=2, buffer_size=2_000)
   with pytest.raises(ValueError, match=key):

@@ -50,6 +50,9 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   multi_policy: true
   recent_window: 10000
   merge_targets: true
+  # HAC: each bounded critic -H sigmoid(f + offset) reads this at initialisation (f = 0), as
+  # in HAC's reference (critic.py: q_init = -0.067); must lie in (-c, 0)
+  hac_q_init: -0.067
 
 hyper:  # hirl_jax.train.Hyper (numeric leaves; vmappable)
   high_reward_scale: 0.1
