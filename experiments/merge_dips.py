@@ -21,21 +21,17 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import results  # noqa: E402
 
 
-def merge_steps(t_init: int, t_student: int, total_steps: int) -> list[int]:
-  """The env steps at which HiRL's phases end and their students are merged."""
-  n = max((total_steps - t_init) // t_student, 0)
-  return [t_init + k * t_student for k in range(1, n + 1)]
-
-
 def run_merge_steps(c: dict) -> list[int]:
-  """merge_steps of a run from its config.yaml (as a dict): its budget is `steps` rounded up to
-  whole evaluation blocks, as the runner trains it (hirl_jax.runs.build_from_config)."""
-  total = -(-c["steps"] // c["eval_every"]) * c["eval_every"]
-  return merge_steps(c["train"]["t_init"], c["train"]["t_student"], total)
+  """The merge steps of a run from its config.yaml (as a dict): `Trainer.merge_steps` of the
+  trainer the runner builds from it (its budget is `steps` rounded up to whole eval blocks)."""
+  from hirl_jax import runs
+  _, trainer, _, _ = runs.build_from_config(c)
+  return list(trainer.merge_steps)
 
 
 def by_offset(rows, merges, goals, every=None) -> dict:
@@ -84,7 +80,11 @@ def main(argv):
             f"({'; '.join(names)})", file=sys.stderr)
       return 2
     t = c["train"]
-    merges = run_merge_steps(c)
+    try:
+      merges = run_merge_steps(c)
+    except ValueError as e:  # e.g. a brax_* run: no TrainConfig to build
+      print(f"merge_dips.py: {folder}: {e}", file=sys.stderr)
+      return 2
     what = "merges" if c["algo"].startswith("hirl") else "phase ends with no merge (a control)"
     seeds = len({r["seed"] for r in rows})  # a workers run's finished seeds, not its config's
     print(f"{c['algo']} ({os.path.basename(os.path.normpath(folder))}), {seeds} seeds, "

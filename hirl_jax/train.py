@@ -478,6 +478,13 @@ class Trainer:
     cfg = self.cfg
     return max((cfg.total_steps - cfg.t_init) // cfg.t_student, 0)
 
+  @property
+  def merge_steps(self) -> tuple[int, ...]:
+    """The env steps at which phases end and their students are merged: t_init + k t_student,
+    k = 1 .. n_phases (for an algorithm without a student, where they would be)."""
+    cfg = self.cfg
+    return tuple(cfg.t_init + k * cfg.t_student for k in range(1, self.n_phases + 1))
+
   def merge_beta(self, k, hp: Hyper):
     """beta of the merge that ends phase k (1 .. n_phases): beta_start at the first merge,
     beta_end at the last, linear in between (docs/hirl-defaults.md)."""

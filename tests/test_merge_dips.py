@@ -50,17 +50,28 @@ def test_success_by_steps_since_the_last_merge():
 def test_main_on_a_run_folder_and_its_refusals(tmp_path, capsys):
   d = tmp_path / "run"
   d.mkdir()
-  (d / "config.yaml").write_text(yaml.safe_dump(
-      {"algo": "hirl", "seeds": 8, "steps": 24, "eval_every": 2,  # 2 of 8 seeds finished
-       "train": {"t_init": 0, "t_student": 10}}))
-  results.write_csv(str(d / "metrics.csv"), [{**r, "seconds": 1.0} for r in _rows()])
+  # a real HiRL config (t_init 12000, t_student 8000: merges at 20000, 28000 and 36000) with 8
+  # seeds of which 2 finished, and the synthetic rows at 12000 + 800 x step (their merges at 10
+  # and 20 become 20000 and 28000)
+  cfg = run.compose(["env=pointswitchback", "algo=hirl", "seeds=8", "steps=36000",
+                     "eval_every=2000"])
+  (d / "config.yaml").write_text(run._config_text(cfg))
+  rows = [{**r, "step": 12000 + 800 * r["step"], "seconds": 1.0} for r in _rows()]
+  results.write_csv(str(d / "metrics.csv"), rows)
   assert merge_dips.main([str(d), "--goal", "a"]) == 0
   out = capsys.readouterr().out
-  assert "hirl (run), 2 seeds, goals a; 2 merges every 10 steps from 10" in out
+  assert "hirl (run), 2 seeds, goals a; 3 merges every 8000 steps from 20000" in out
   lines = [l.split() for l in out.splitlines()[2:]]
-  assert lines == [["0", "0.00", "4"], ["2", "1.00", "4"], ["4", "0.75", "2"]]
+  assert lines == [["0", "0.00", "4"], ["1600", "1.00", "4"], ["3200", "0.75", "2"]]
   assert merge_dips.main([str(d), "--goal", "a", "--goal", "zz"]) == 2
   assert "--goal zz: not an eval goal" in capsys.readouterr().err
   assert merge_dips.main([str(d), "--every", "0"]) == 2
   assert merge_dips.main([str(tmp_path / "none")]) == 2
   assert "not a run folder" in capsys.readouterr().err
+  brax = tmp_path / "brax"  # no TrainConfig behind it: refused, naming the algo
+  brax.mkdir()
+  (brax / "config.yaml").write_text(run._config_text(run.compose(["env=pointmaze",
+                                                                   "algo=brax_sac"])))
+  results.write_csv(str(brax / "metrics.csv"), rows)
+  assert merge_dips.main([str(brax)]) == 2
+  assert "brax_sac" in capsys.readouterr().err
