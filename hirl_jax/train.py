@@ -33,6 +33,11 @@ from hirl_jax.buffer import (ReplayBuffer, buffer_add, buffer_init, buffer_sampl
 
 ALGOS = ("td3", "hac", "hiro", "hiro_norelabel", "hirl", "hirl_norelabel", "hirl_noex")
 STUDENT_ALGOS = ("hirl", "hirl_norelabel", "hirl_noex")
+# The student's random numbers are folded off the keys HIRO's code path would use anyway, with
+# this tag (not a small integer: fold_in(k, i) equals split(k, n)[i]), so that HiRL with its
+# additions switched off (beta 0, p_threshold 1) draws HIRO's random numbers and is HIRO up to
+# float rounding (tests/test_hirl.py).
+STUDENT_STREAM = 0x53545544
 
 # `jax.jit(f, compiler_options=QUICK_COMPILE)`: XLA's CPU backend optimisation off (LLVM at -O0,
 # no fusion emitters). Same float32 maths, not always the same bits. On the 2-core CPU of
@@ -442,9 +447,11 @@ class Trainer:
     progress = ((t - cfg.t_init) % cfg.t_student) / cfg.t_student
     alpha_q = hirl.alpha_q_schedule(progress, hp.alpha_q_max)
 
-    def critic_body(carry, k):
+    def critic_body(carry, k):  # keys as in _td3_updates (and hi_sample) for the high level
       hi, stu = carry
-      k_s, k_r, k_h, k_st, k_w = jax.random.split(k, 5)
+      k_s, k_h = jax.random.split(k)
+      k_s, k_r = jax.random.split(k_s)
+      k_st, k_w = jax.random.split(jax.random.fold_in(k, STUDENT_STREAM))
       batch = self.high_batch(st, buffer_sample(st.hi_buf, k_s, b), k_r)
       s_batch = batch
       if not cfg.relabel:
@@ -457,8 +464,9 @@ class Trainer:
       return (hi, stu), (l_h, l_s, batch.obs, s_batch.obs)
 
     def body(carry, k):
+      k_c, _ = jax.random.split(k)  # _td3_updates' actor key, which the actor step never uses
       (hi, stu), (l_h, l_s, obs, s_obs) = jax.lax.scan(
-          critic_body, carry, jax.random.split(k, cfg.policy_delay))
+          critic_body, carry, jax.random.split(k_c, cfg.policy_delay))
       pi_h = nets.act(hi.actor, s_obs[-1])
       hi, a_h = actor_step(nets, hi, obs[-1], hp.hi)
       eq6 = lambda a, q1: hirl.eq6_student_actor_loss(q1, pi_h, a, hp.alpha_pi)
@@ -492,9 +500,10 @@ class Trainer:
     return hirl.beta_schedule(progress, hp.beta_start, hp.beta_end)
 
   def _start_phase(self, st: TrainState):
-    """A phase starts: a fresh student (params and Adam state) from a new key."""
-    key, k_new = jax.random.split(st.key)
-    return st.replace(key=key, student=td3_init(self.hi_nets, k_new, st.hyper.hi))
+    """A phase starts: a fresh student (params and Adam state) from a key folded off the
+    iteration's (STUDENT_STREAM), which leaves the loop's own stream as HIRO's."""
+    k_new = jax.random.fold_in(st.key, STUDENT_STREAM)
+    return st.replace(student=td3_init(self.hi_nets, k_new, st.hyper.hi))
 
   def _end_phase(self, st: TrainState, k):
     """Phase k ends: merge its student into the high level (eq. 10-11)."""

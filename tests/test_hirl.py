@@ -11,7 +11,7 @@ import quick
 from doubles import FreePointMaze
 from hirl_jax import hirl
 from hirl_jax.agent import TD3Hyper, TD3Nets, actor_step, td3_init
-from hirl_jax.train import Hyper, config_for_algo, make_train, stack_hypers
+from hirl_jax.train import STUDENT_STREAM, Hyper, config_for_algo, make_train, stack_hypers
 
 S = 2 * 10 * 2  # env steps per iteration in the tiny config (2 segments x c x 2 envs)
 T_INIT, T_STUDENT = 10 * S, 5 * S
@@ -167,7 +167,7 @@ def test_students_are_fresh_at_phase_starts_only():
     if fresh:
       key_before = states[i - 1].key[4]
       want = quick.jit(lambda k: td3_init(trainer.hi_nets, k, FROZEN.hi))(
-          jax.random.split(key_before)[1])  # compiled as the loop is: the same bits
+          jax.random.fold_in(key_before, STUDENT_STREAM))  # compiled as the loop is: same bits
       for part in parts:
         np.testing.assert_array_equal(_leaves(getattr(states[i].student, part), 4),
                                       np.concatenate([np.ravel(x) for x in
@@ -180,6 +180,46 @@ def test_students_are_fresh_at_phase_starts_only():
         assert count(i, part) == n, (i, part)
       elif i >= 4:  # after the warm-up (4S steps) every iteration takes n steps
         assert count(i, part) == count(i - 1, part) + n, (i, part)
+
+
+def test_hirl_with_its_additions_off_is_hiro():
+  """beta 0 at both merges and p_threshold 1 (the student never acts): from the same key, HiRL's
+  program draws HIRO's random numbers and leaves both levels' networks and optimisers, both
+  buffers and the envs as HIRO's, through both phases, their fresh students and their merges.
+  Not bit for bit: the two programs compile differently (the student's steps sit beside the
+  high level's), so from the first update the floats differ in their last bits: measured here,
+  by at most 1.5e-6 of a part's scale, while the defaults (the same run's second setting,
+  identical until t_init) end 0.15 to 0.75 of its scale away."""
+  hirl_run = tiny("hirl", t_student=4 * S)
+  hiro_run = tiny("hiro", t_student=4 * S)
+  off = Hyper(beta_start=0.0, beta_end=0.0, p_threshold=1.0)
+  until = hirl_run.cfg.total_steps
+  hirl_states, _ = _run_iterations_vmapped(hirl_run, [off, Hyper()], until)
+  hiro_states, _ = _run_iterations_vmapped(hiro_run, [Hyper(), Hyper()], until)
+
+  def gaps(i, j):
+    """Per part: the largest |HiRL - HIRO| of setting j after iteration i, over the part's
+    largest |HIRO| (integer leaves, the keys among them, must match exactly: inf if not)."""
+    a, b = hirl_states[i], hiro_states[i]
+    out = {}
+    for name in ("lo", "hi", "lo_buf", "hi_buf", "env", "key"):
+      gap, scale = 0.0, 1e-30
+      for x, y in zip(jax.tree.leaves(getattr(a, name)), jax.tree.leaves(getattr(b, name))):
+        x, y = np.asarray(x)[j], np.asarray(y)[j]
+        if not np.issubdtype(y.dtype, np.floating):
+          gap = max(gap, 0.0 if np.array_equal(x, y) else np.inf)
+        elif y.size:
+          gap = max(gap, float(np.abs(x - y).max()))
+          scale = max(scale, float(np.abs(y).max()))
+      out[name] = gap / scale
+    return out
+
+  for i in range(len(hirl_states)):
+    assert max(gaps(i, 0).values()) < 1e-5, (i, gaps(i, 0))
+  for i in range(I_START):  # the defaults before the first phase
+    assert max(gaps(i, 1).values()) < 1e-5, (i, gaps(i, 1))
+  end = gaps(len(hirl_states) - 1, 1)
+  assert min(end[k] for k in ("lo", "hi", "lo_buf", "hi_buf")) > 1e-2, end
 
 
 def test_student_subgoals_are_the_student_actors_output():
