@@ -11,6 +11,7 @@ import pytest
 
 import envs
 import quick
+import run  # experiments/run.py, on the path from conftest.py
 from envs.tasks import CELL, WALL
 
 LAYOUTS = ["pointswitchback", "pointhairpin", "pointzigzag"]
@@ -110,3 +111,26 @@ def test_only_the_hairpin_makes_the_optimal_flat_agent_give_up_its_last_goal():
   # the goals the dense reward leads to: every optimum reaches them
   for _, g in hairpin.eval_goals[:-1]:
     assert optimal_walk(hairpin, g, flat, EPISODE, h=0.5) < 1.0
+
+
+def test_hiro_reaches_the_switchbacks_first_goal():
+  """HIRO as the runner builds it (`env=pointswitchback algo=hiro`: 4 envs, 128-128, half the
+  paper's updates per env step, 200-step episodes) on the real MJX layout, 2 seeds vmapped for
+  24k steps: at least one seed reaches success >= 0.8 at (32, 0), the first eval goal, four
+  cells from the start, and at the first evaluation (4k steps, 1.5k after the warm-up) the
+  seeds' mean success there is at most 0.5 (both 0 when written; they first reached 1.0 at 20k
+  and 8k). In the committed 600k runs all 12 HIRO seeds got there, 9 of them by 24k
+  (docs/results/point/README.md). Flat TD3 gets there as fast: this goal needs no hierarchy;
+  (0, -16) does, at a budget no CI test affords (issue 14's control is still missing)."""
+  cfg = run.compose(["env=pointswitchback", "algo=hiro", "steps=24000", "eval_every=4000",
+                     "eval_episodes=10"])
+  env, trainer, hyper, _ = run.build(cfg)
+  assert (trainer.cfg.num_envs, trainer.cfg.hidden_hi, env.config.episode_length) == (
+      4, (128, 128), EPISODE)
+  keys = jax.random.split(jax.random.PRNGKey(0), 2)
+  _, m = jax.jit(jax.vmap(trainer.train, in_axes=(0, None)))(keys, hyper)
+  succ = np.asarray(m["success"])[:, :, env.eval_goal_names.index("32,0")]  # (seeds, blocks)
+  assert succ[:, 0].mean() <= 0.5, succ
+  assert succ.max() >= 0.8, succ
+  for k in ("lo_critic", "lo_actor", "hi_critic", "hi_actor"):
+    assert np.isfinite(np.asarray(m[k])).all()
