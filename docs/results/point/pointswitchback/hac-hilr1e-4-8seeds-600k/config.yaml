@@ -5,7 +5,7 @@ only_seed: null
 steps: 600000
 eval_every: 6000
 eval_episodes: 10
-out: /work/runs/s16/hac-hilr1e-4-8seeds-600k
+out: /work/runs/s17/hac-hilr1e-4-8seeds
 checkpoint_every: 1
 keep_checkpoints: 2
 compile: optimized
