@@ -1,11 +1,13 @@
 # The runner's base config: SPEC §2 (HIRO) values. `env=`, `algo=` and `schedule=` pick a file
 # from env/, algo/ and schedule/, which override what they need (in that order: a schedule
-# overrides the env's training settings); any key below can be overridden as path=value.
+# overrides the env's training settings), then env_algo/<env>_<algo>.yaml where one exists (a
+# setting for one algorithm on one layout); any key below can be overridden as path=value.
 defaults:
   - _self_
   - env: pointmaze
   - algo: hiro
   - schedule: paper
+  - optional env_algo: ${env}_${algo}  # env_algo/<env>_<algo>.yaml, where one exists
 
 seeds: 1  # seeds run vmapped in one program
 seed: 0  # seed i uses PRNGKey(seed) split into `seeds` keys
