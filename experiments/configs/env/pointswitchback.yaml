@@ -3,8 +3,8 @@
 # into a wall for its last eval goal. Training settings are the point maze's
 # (experiments/configs/env/pointmaze.yaml) with 200-step episodes: the corridor to the last
 # goal is 80-104 long and the point moves at most 1 per control step. 600k steps: flat TD3 (16
-# seeds) never touched (0, -16); HIRO (12 seeds) reached it in 4; final success p = 0.006, best
-# p = 0.001 (docs/results/point/README.md).
+# seeds) never touched (0, -16); HIRO (20 seeds) reached it in 4; final success p = 0.036, best
+# p = 0.003 (docs/results/point/README.md).
 env: pointswitchback
 steps: 150000
 eval_every: 6000
