@@ -1,0 +1,105 @@
+seeds: 20
+steps: 600000
+eval_every: 6000
+eval_episodes: 10
+out: pointswitchback/hiro-20seeds-600k
+checkpoint_every: 1
+keep_checkpoints: 2
+compile: optimized
+logger: csv
+train:
+  num_envs: 4
+  warmup_steps: 2500
+  c: 10
+  batch_size: 100
+  buffer_size: 200000
+  hidden_lo:
+  - 128
+  - 128
+  hidden_hi:
+  - 128
+  - 128
+  critic_loss: huber
+  goal_space: full
+  update_ratio: 0.5
+  policy_delay: 2
+  segments_per_iter: 2
+  relabel: true
+  fused_critics: false
+  t_init: 12000
+  t_student: 8000
+  multi_policy: true
+  recent_window: 800
+  merge_targets: true
+hyper:
+  high_reward_scale: 0.1
+  alpha_pi: 0.5
+  alpha_q_max: 1.0
+  beta_start: 0.5
+  beta_end: 0.1
+  p_threshold: 0.5
+  hac_threshold: 1.0
+  hac_test_prob: 0.3
+  her_ratio: 0.5
+  lo:
+    actor_lr: 0.0001
+    critic_lr: 0.001
+    gamma: 0.99
+    tau: 0.005
+    policy_noise: 0.2
+    noise_clip: 0.5
+    explore_noise: 0.2
+  hi:
+    actor_lr: 0.0001
+    critic_lr: 0.001
+    gamma: 0.99
+    tau: 0.005
+    policy_noise: 0.2
+    noise_clip: 0.5
+    explore_noise: 1.0
+env_overrides:
+  episode_length: 200
+env: pointswitchback
+algo: hiro
+pooled_from:
+- out: pointswitchback/hiro-8seeds-600k
+  seed: 0
+  seeds:
+  - 0
+  - 1
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+  - 7
+  clock_seeds: 8
+- out: pointswitchback/hiro-seed8-4seeds-600k
+  seed: 8
+  seeds:
+  - 8
+  - 9
+  - 10
+  - 11
+  clock_seeds: 4
+- out: pointswitchback/hiro-seed12-8seeds-600k
+  seed: 12
+  seeds:
+  - 12
+  - 13
+  - 14
+  - 15
+  - 16
+  - 17
+  - 18
+  - 19
+  clock_seeds: 1
+pooled_differences:
+  train.shared_first_layer:
+  - null
+  - true
+  - true
+  train.hac_q_init:
+  - null
+  - null
+  - -0.067
