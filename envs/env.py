@@ -68,6 +68,9 @@ class EnvConfig:
   mode: str = "train"  # "train": training goals; "eval": one of the task's eval goals per reset
   reset_qpos_noise: float = 0.1  # qpos += U(-a, a) on the robot's joints
   reset_qvel_noise: float = 0.1  # qvel += a N(0, 1) on the robot's dofs
+  # "dense": SPEC §1.4's -||pos - goal||. "sparse" (not in SPEC; docs/deviations.md): -1 per
+  # step until within success_radius, then 0, a check task where only exploration finds the goal.
+  reward: str = "dense"
 
 
 class MazeEnv:
@@ -81,6 +84,8 @@ class MazeEnv:
       task = task.with_multi_goals(*MULTI_GOALS[task.name])
     if config.mode not in ("train", "eval"):
       raise ValueError(f"mode={config.mode!r}; allowed: 'train', 'eval'")
+    if config.reward not in ("dense", "sparse"):
+      raise ValueError(f"reward={config.reward!r}; allowed: 'dense', 'sparse'")
     if config.physics is None:
       config = dataclasses.replace(config, physics=default_physics(task))
     skip = config.control_dt / config.physics.timestep
@@ -178,17 +183,19 @@ class MazeEnv:
                  done=jnp.zeros((), bool), metrics={}, info=info)
 
   def step(self, state: State, action: jax.Array) -> State:
-    """One control step: `frame_skip` physics steps, task reward -||pos - goal||, 500-step limit."""
+    """One control step: `frame_skip` physics steps, the task reward (-||pos - goal||, or with
+    reward="sparse" -1 outside success_radius and 0 inside), `episode_length` steps' limit."""
     ctrl = jnp.clip(action, self.action_low, self.action_high)
     data = state.data.replace(ctrl=ctrl)
     data = jax.lax.fori_loop(0, self.frame_skip, lambda _, d: self._physics_step(d), data)
     step = state.info["step"] + 1
     goal = state.info["goal"]
     dist = self._distance(data, goal)
-    info = {**state.info, "distance": dist, "success": dist < self.config.success_radius,
-            "step": step}
+    success = dist < self.config.success_radius
+    info = {**state.info, "distance": dist, "success": success, "step": step}
+    reward = -dist if self.config.reward == "dense" else success.astype(dist.dtype) - 1.0
     # The time limit ends the episode but is not a terminal state (SPEC §1.4): `done` marks it.
-    return state.replace(data=data, obs=self._obs(data, step), reward=-dist,
+    return state.replace(data=data, obs=self._obs(data, step), reward=reward,
                          done=step >= self.config.episode_length, info=info)
 
   def _physics_step(self, data: mjx.Data) -> mjx.Data:

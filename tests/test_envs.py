@@ -147,6 +147,20 @@ def test_reward_success_and_episode_end():
   assert bool(ended.done) and int(ended.info["step"]) == 500
 
 
+def test_sparse_reward_is_minus_one_until_success():
+  """reward="sparse": -1 outside success_radius, 0 inside; success and distance as dense."""
+  env = envs.make("pointmaze", reward="sparse")
+  step = jax.jit(env.step)
+  state = env.reset_lazy(KEY, jnp.array([16.0, 0.0]))
+  far = step(state, jnp.zeros(2))
+  assert float(far.reward) == -1.0 and not bool(far.info["success"])
+  near = step(state.replace(info={**state.info, "goal": jnp.array([4.0, 0.5])}), jnp.zeros(2))
+  assert 4.0 < float(near.info["distance"]) < 5.0 and bool(near.info["success"])
+  assert float(near.reward) == 0.0
+  with pytest.raises(ValueError, match=r"reward='shaped'; allowed: 'dense', 'sparse'"):
+    envs.make("pointmaze", reward="shaped")
+
+
 def test_goals_and_start_noise_resampled_every_reset():
   s = sim("antmaze")
   states = jax.vmap(s.reset)(jax.random.split(KEY, 64))
