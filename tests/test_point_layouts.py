@@ -113,24 +113,39 @@ def test_only_the_hairpin_makes_the_optimal_flat_agent_give_up_its_last_goal():
     assert optimal_walk(hairpin, g, flat, EPISODE, h=0.5) < 1.0
 
 
-def test_hiro_reaches_the_switchbacks_first_goal():
-  """HIRO as the runner builds it (`env=pointswitchback algo=hiro`: 4 envs, 128-128, half the
-  paper's updates per env step, 200-step episodes) on the real MJX layout, 2 seeds vmapped for
-  24k steps: at least one seed reaches success >= 0.8 at (32, 0), the first eval goal, four
-  cells from the start, and at the first evaluation (4k steps, 1.5k after the warm-up) the
-  seeds' mean success there is at most 0.5 (both 0 when written; they first reached 1.0 at 20k
-  and 8k). In the committed 600k runs all 12 HIRO seeds got there, 9 of them by 24k
-  (docs/results/point/README.md). Flat TD3 gets there as fast: this goal needs no hierarchy;
-  (0, -16) does, at a budget no CI test affords (issue 14's control is still missing)."""
-  cfg = run.compose(["env=pointswitchback", "algo=hiro", "steps=24000", "eval_every=4000",
-                     "eval_episodes=10"])
-  env, trainer, hyper, _ = run.build(cfg)
-  assert (trainer.cfg.num_envs, trainer.cfg.hidden_hi, env.config.episode_length) == (
-      4, (128, 128), EPISODE)
-  keys = jax.random.split(jax.random.PRNGKey(0), 2)
+def _runner_success(overrides, goal, seeds=2):
+  """The runner's config with `overrides`, `seeds` seeds vmapped from split(PRNGKey(0)):
+  success at `goal` (seeds, evaluations), the metrics and the trainer."""
+  env, trainer, hyper, _ = run.build(run.compose(overrides))
+  keys = jax.random.split(jax.random.PRNGKey(0), seeds)
   _, m = jax.jit(jax.vmap(trainer.train, in_axes=(0, None)))(keys, hyper)
-  succ = np.asarray(m["success"])[:, :, env.eval_goal_names.index("32,0")]  # (seeds, blocks)
-  assert succ[:, 0].mean() <= 0.5, succ
-  assert succ.max() >= 0.8, succ
+  g = env.eval_goal_names.index(goal)
+  return np.asarray(m["success"])[:, :, g], m, trainer
+
+
+def test_hiro_finds_the_sparse_switchbacks_first_goal_and_flat_td3_does_not():
+  """HIRO's CI-sized learning test, with the control issue 14 asks for: a goal where HIRO beats
+  flat TD3 under the same budget. `env=pointswitchback_sparse` is the switchback (4 envs,
+  128-128, half the paper's updates per env step, 200-step episodes) with the reward -1 until
+  within 5 of the goal and the eval goals as training goals, so nothing but exploration finds
+  (32, 0), 32 down a straight corridor. HIRO's low level learns to follow subgoals from its own
+  dense reward and the high level's subgoals carry the point far; flat TD3's noise is one step
+  long. 2 seeds each, vmapped, 24k steps: at least one HIRO seed reaches success >= 0.8 at
+  (32, 0) and holds it at the last evaluation, after 0 at the first (4k steps); no TD3 seed
+  reaches 0.8 there at any evaluation. When written, HIRO's seed 1 held 1.0 from 16k and seed
+  0 stayed at 0; TD3's seeds were 0 at every evaluation (one of seed 1's touched the goal in 4
+  of 10 episodes without ending there). Run by run.py
+  with 8 seeds each to 64k, HIRO reached (32, 0) in more seeds than TD3 but not significantly
+  so (docs/results/point/README.md, "HIRO against flat TD3 on the sparse switchback"): this
+  is a check that the hierarchy finds a goal by exploration, not evidence of how often."""
+  common = ["env=pointswitchback_sparse", "steps=24000", "eval_every=4000", "eval_episodes=10"]
+  hiro, m, trainer = _runner_success(common + ["algo=hiro"], "32,0")
+  assert (trainer.cfg.num_envs, trainer.cfg.hidden_hi, trainer.cfg.update_ratio) == (
+      4, (128, 128), 0.5)
+  assert (hiro[:, 0] == 0.0).all(), hiro
+  assert ((hiro.max(1) >= 0.8) & (hiro[:, -1] >= 0.8)).any(), hiro
   for k in ("lo_critic", "lo_actor", "hi_critic", "hi_actor"):
     assert np.isfinite(np.asarray(m[k])).all()
+  td3, m, _ = _runner_success(common + ["algo=td3"], "32,0")
+  assert (td3 < 0.8).all(), td3
+  assert np.isfinite(np.asarray(m["lo_critic"])).all()

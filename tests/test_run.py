@@ -380,8 +380,8 @@ def test_env_algo_settings_apply_to_their_pair_only():
   assert names("env_algo") and names("env_algo") <= pairs, names("env_algo") - pairs
 
 
-@pytest.mark.parametrize("env", ["antmaze", "pointmaze", "pointswitchback", "pointhairpin",
-                                 "pointzigzag"])
+@pytest.mark.parametrize("env", ["antmaze", "pointmaze", "pointswitchback", "pointswitchback_sparse",
+                                 "pointhairpin", "pointzigzag"])
 def test_hirl_phases_scale_with_the_budget(env):
   """hirl_norelabel's window holds one phase of high transitions (t_student / c) at each env's
   budget, and several whole phases fit the env's default budget."""
