@@ -134,10 +134,10 @@ def test_hiro_finds_the_sparse_switchbacks_first_goal_and_flat_td3_does_not():
   (32, 0) and holds it at the last evaluation, after 0 at the first (4k steps); no TD3 seed
   reaches 0.8 there at any evaluation. When written, HIRO's seed 1 held 1.0 from 16k and seed
   0 stayed at 0; TD3's seeds were 0 at every evaluation (one of seed 1's touched the goal in 4
-  of 10 episodes without ending there). Run by run.py
-  with 8 seeds each to 64k, HIRO reached (32, 0) in more seeds than TD3 but not significantly
-  so (docs/results/point/README.md, "HIRO against flat TD3 on the sparse switchback"): this
-  is a check that the hierarchy finds a goal by exploration, not evidence of how often."""
+  of 10 episodes without ending there). Run by run.py with 16 seeds each to 64k, HIRO reached
+  (32, 0) in 8/16 seeds and TD3 in 1/16 (Fisher p = 0.015; by 24k 6/16 against 1/16, p = 0.08;
+  docs/results/point/README.md, "HIRO against flat TD3 on the sparse switchback"): those runs
+  are the evidence, this 2-seed run the check."""
   common = ["env=pointswitchback_sparse", "steps=24000", "eval_every=4000", "eval_episodes=10"]
   hiro, m, trainer = _runner_success(common + ["algo=hiro"], "32,0")
   assert (trainer.cfg.num_envs, trainer.cfg.hidden_hi, trainer.cfg.update_ratio) == (
