@@ -364,14 +364,17 @@ def test_schedules_compose_and_build_without_compiling():
 
 def test_env_algo_settings_apply_to_their_pair_only():
   """env_algo/pointswitchback_hac.yaml gives HAC's high level a critic learning rate of 1e-4 on
-  pointswitchback only: HAC elsewhere, and the other algorithms there, keep the base config's
-  1e-3, and a command-line value wins over the file. Every file in env_algo/ names a real
+  pointswitchback only (and, through pointswitchback_sparse_hac.yaml, on its sparse variant):
+  HAC elsewhere, and the other algorithms there, keep the base config's 1e-3, and a
+  command-line value wins over the file. Every file in env_algo/ names a real
   (env, algo) pair, so none is silently never picked."""
   lr = lambda *a: run.build(run.compose(list(a)))[2].hi.critic_lr
   assert float(lr("env=pointswitchback", "algo=hac")) == pytest.approx(1e-4)
+  assert float(lr("env=pointswitchback_sparse", "algo=hac")) == pytest.approx(1e-4)
   assert float(lr("env=pointmaze", "algo=hac")) == pytest.approx(1e-3)
-  for algo in ("hiro", "hirl", "td3"):
-    assert float(run.compose(["env=pointswitchback", f"algo={algo}"]).hyper.hi.critic_lr) == 1e-3
+  for env in ("pointswitchback", "pointswitchback_sparse"):
+    for algo in ("hiro", "hirl", "td3"):
+      assert float(run.compose([f"env={env}", f"algo={algo}"]).hyper.hi.critic_lr) == 1e-3
   assert float(lr("env=pointswitchback", "algo=hac", "hyper.hi.critic_lr=0.001")) == (
       pytest.approx(1e-3))
   configs = os.path.join(os.path.dirname(run.__file__), "configs")
@@ -381,7 +384,7 @@ def test_env_algo_settings_apply_to_their_pair_only():
 
 
 @pytest.mark.parametrize("env", ["antmaze", "pointmaze", "pointswitchback", "pointswitchback_sparse",
-                                 "pointhairpin", "pointzigzag"])
+                                 "pointhairpin", "pointzigzag", "pointzigzag_sparse"])
 def test_hirl_phases_scale_with_the_budget(env):
   """hirl_norelabel's window holds one phase of high transitions (t_student / c) at each env's
   budget, and several whole phases fit the env's default budget."""
