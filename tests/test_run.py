@@ -384,7 +384,7 @@ def test_env_algo_settings_apply_to_their_pair_only():
 
 
 @pytest.mark.parametrize("env", ["antmaze", "pointmaze", "pointswitchback", "pointswitchback_sparse",
-                                 "pointhairpin", "pointzigzag", "pointzigzag_sparse"])
+                                 "pointhairpin", "pointhairpin_sparse", "pointzigzag", "pointzigzag_sparse"])
 def test_hirl_phases_scale_with_the_budget(env):
   """hirl_norelabel's window holds one phase of high transitions (t_student / c) at each env's
   budget, and several whole phases fit the env's default budget."""

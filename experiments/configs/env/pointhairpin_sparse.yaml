@@ -1,0 +1,9 @@
+# @package _global_
+# The hairpin with a sparse reward (-1 per step until within 5 of the goal, then 0; not in
+# SPEC, docs/deviations.md) and its three eval goals as the training goals, as
+# pointswitchback_sparse.yaml does for the switchback: its nearest goal, (48, 0), lies 48 down
+# a straight corridor. Training settings are pointhairpin.yaml's.
+defaults:
+  - pointhairpin
+  - _self_
+env_overrides: {episode_length: 200, reward: sparse, mode: eval}
