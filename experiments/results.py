@@ -235,22 +235,25 @@ def plot_learning_curves(runs, path):
 
 def plot_best_final(runs, path):
   """runs: [(label, summary)]. Best and final success per seed for each algorithm and eval goal
-  (the paper's Figure 6 layout): one dot per seed, a bar at the mean."""
+  (the paper's Figure 6 layout): one dot per seed, in ascending order across its bar so that
+  seeds with the same value (most are 0 or 1) stay countable, and a bar at the mean."""
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
 
   goals = list(runs[0][1]["final_success"])
-  fig, axes = plt.subplots(1, len(goals), figsize=(4.2 * len(goals), 3.4), squeeze=False)
+  width = max(4.2, 1.2 * len(runs))  # per panel: room for each run's label
+  fig, axes = plt.subplots(1, len(goals), figsize=(width * len(goals), 3.8), squeeze=False)
   for ax, g in zip(axes[0], goals):
     for i, (label, summ) in enumerate(runs):
       for j, key in enumerate(("best_success", "final_success")):
         x = i * 3 + j
         v = np.asarray(summ[key][g])
         ax.bar(x, v.mean(), color=f"C{j}", alpha=0.5, label=key.split("_")[0] if i == 0 else None)
-        ax.scatter(np.full(len(v), x), v, color=f"C{j}", s=12, zorder=3)
+        ax.scatter(x + np.linspace(-0.3, 0.3, len(v)), np.sort(v), color=f"C{j}", s=8, zorder=3)
     ax.set_xticks([i * 3 + 0.5 for i in range(len(runs))],
-                  [l.replace(" (", "\n(") for l, _ in runs], fontsize=8)  # "algo\n(folder)"
+                  [l.replace(" (", "\n(") for l, _ in runs], fontsize=7,  # "algo\n(folder)"
+                  rotation=30 if len(runs) > 3 else 0, ha="right" if len(runs) > 3 else "center")
     ax.set(title=f"eval goal ({g})", ylabel="success rate", ylim=(-0.03, 1.05))
   axes[0][0].legend(fontsize=8)
   fig.tight_layout()
