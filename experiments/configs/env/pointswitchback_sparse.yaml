@@ -10,4 +10,6 @@
 defaults:
   - pointswitchback
   - _self_
+steps: 64000  # the budget its results were measured at
+eval_every: 4000
 env_overrides: {episode_length: 200, reward: sparse, mode: eval}
