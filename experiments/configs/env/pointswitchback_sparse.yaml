@@ -4,7 +4,8 @@
 # train on their one eval goal: a check task where only exploration finds a goal, so flat
 # TD3's one-step Gaussian noise rarely reaches (32, 0), 32 down a straight corridor, and
 # HIRO's subgoals, which its low level learns to follow from its own dense reward, often do
-# (16 seeds each, 64k: HIRO 8/16, TD3 1/16; docs/results/point/README.md). HIRO's CI-sized
+# (16 seeds each, 64k: HIRO 8/16, TD3 1/16; HiRL 15/16; all seven algorithms in
+# docs/results/point/README.md, "The sparse switchback, all seven algorithms"). HIRO's CI-sized
 # learning test and its flat-TD3 control run here (tests/test_point_layouts.py). Training
 # settings are pointswitchback.yaml's.
 defaults:
