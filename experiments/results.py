@@ -243,6 +243,7 @@ def plot_best_final(runs, path):
 
   goals = list(runs[0][1]["final_success"])
   width = max(4.2, 1.2 * len(runs))  # per panel: room for each run's label
+  tilt = len(runs) > 3  # labels tilted where they would overlap
   fig, axes = plt.subplots(1, len(goals), figsize=(width * len(goals), 3.8), squeeze=False)
   for ax, g in zip(axes[0], goals):
     for i, (label, summ) in enumerate(runs):
@@ -253,7 +254,7 @@ def plot_best_final(runs, path):
         ax.scatter(x + np.linspace(-0.3, 0.3, len(v)), np.sort(v), color=f"C{j}", s=8, zorder=3)
     ax.set_xticks([i * 3 + 0.5 for i in range(len(runs))],
                   [l.replace(" (", "\n(") for l, _ in runs], fontsize=7,  # "algo\n(folder)"
-                  rotation=30 if len(runs) > 3 else 0, ha="right" if len(runs) > 3 else "center")
+                  rotation=30 if tilt else 0, ha="right" if tilt else "center")
     ax.set(title=f"eval goal ({g})", ylabel="success rate", ylim=(-0.03, 1.05))
   axes[0][0].legend(fontsize=8)
   fig.tight_layout()
