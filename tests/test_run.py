@@ -364,15 +364,18 @@ def test_schedules_compose_and_build_without_compiling():
 
 def test_env_algo_settings_apply_to_their_pair_only():
   """env_algo/pointswitchback_hac.yaml gives HAC's high level a critic learning rate of 1e-4 on
-  pointswitchback only (and, through pointswitchback_sparse_hac.yaml, on its sparse variant):
+  pointswitchback only (and, through pointswitchback_sparse_hac.yaml, on its sparse variant;
+  pointhairpin_sparse_hac.yaml on the sparse hairpin):
   HAC elsewhere, and the other algorithms there, keep the base config's 1e-3, and a
   command-line value wins over the file. Every file in env_algo/ names a real
   (env, algo) pair, so none is silently never picked."""
   lr = lambda *a: run.build(run.compose(list(a)))[2].hi.critic_lr
   assert float(lr("env=pointswitchback", "algo=hac")) == pytest.approx(1e-4)
   assert float(lr("env=pointswitchback_sparse", "algo=hac")) == pytest.approx(1e-4)
+  assert float(lr("env=pointhairpin_sparse", "algo=hac")) == pytest.approx(1e-4)
   assert float(lr("env=pointmaze", "algo=hac")) == pytest.approx(1e-3)
-  for env in ("pointswitchback", "pointswitchback_sparse"):
+  assert float(lr("env=pointhairpin", "algo=hac")) == pytest.approx(1e-3)
+  for env in ("pointswitchback", "pointswitchback_sparse", "pointhairpin_sparse"):
     for algo in ("hiro", "hirl", "td3"):
       assert float(run.compose([f"env={env}", f"algo={algo}"]).hyper.hi.critic_lr) == 1e-3
   assert float(lr("env=pointswitchback", "algo=hac", "hyper.hi.critic_lr=0.001")) == (
