@@ -27,6 +27,14 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import results  # noqa: E402
 
 
+def _shown(path: str) -> str:
+  """`path` from the repository's root when it lies inside the repository (so a compare.txt
+  committed with the figures names no machine's folders), else absolute."""
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  full = os.path.abspath(path)
+  return os.path.relpath(full, root) if full.startswith(root + os.sep) else full
+
+
 def load_config(folder) -> dict:
   import yaml
   with open(os.path.join(folder, "config.yaml")) as f:
@@ -126,7 +134,7 @@ def main(argv):
     print("reached, p: seeds of the first run and of this one with success >= 0.8 by the "
           "shorter run's last evaluation, and the rank test's p on the steps to get there "
           "(never = last); Fisher p: Fisher's exact test on those counts alone")
-  print(f"figures in {os.path.abspath(a.out)}/")
+  print(f"figures in {_shown(a.out)}/")
   return 0
 
 

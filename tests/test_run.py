@@ -118,6 +118,15 @@ def test_first_success_on_known_rows():
   assert (n, steps, minutes) == (2, "2", "0.2")  # median of 1, 2 steps; of 10, 20 s = 0.25 min
 
 
+def test_compare_names_its_figures_from_the_repository_root(tmp_path):
+  """A compare.txt committed under docs/results/ names its figures' folder from the repository's
+  root, whichever checkout made it; a folder outside the repository stays absolute."""
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  inside = os.path.join(root, "docs", "results", "x")
+  assert compare._shown(inside) == os.path.join("docs", "results", "x")
+  assert compare._shown(str(tmp_path / "cmp")) == str(tmp_path / "cmp")
+
+
 def test_iqm_difference_on_synthetic_seeds():
   """Known answers: the same seeds twice give 0 with a CI around it and p = 1; draws from one
   distribution give a CI that covers 0; well-separated ones a CI that excludes it, p < 0.001."""
