@@ -227,7 +227,7 @@ def plot_learning_curves(runs, path):
            ylim=(-0.03, 1.03))
     ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(_steps_label))
     ax.grid(alpha=0.3)
-  axes[0][0].legend(fontsize=8)
+  axes.flat[0].legend(fontsize=8)
   fig.tight_layout()
   fig.savefig(path, dpi=100)
   plt.close(fig)
@@ -244,8 +244,10 @@ def plot_best_final(runs, path):
   goals = list(runs[0][1]["final_success"])
   width = max(4.2, 1.2 * len(runs))  # per panel: room for each run's label
   tilt = len(runs) > 3  # labels tilted where they would overlap
-  fig, axes = plt.subplots(1, len(goals), figsize=(width * len(goals), 3.8), squeeze=False)
-  for ax, g in zip(axes[0], goals):
+  stacked = len(runs) > 6  # a sweep's panels one above the other, not a strip too wide to read
+  shape = (len(goals), 1) if stacked else (1, len(goals))
+  fig, axes = plt.subplots(*shape, figsize=(width * shape[1], 4.6 * shape[0]), squeeze=False)
+  for ax, g in zip(axes.flat, goals):
     for i, (label, summ) in enumerate(runs):
       for j, key in enumerate(("best_success", "final_success")):
         x = i * 3 + j
@@ -256,7 +258,7 @@ def plot_best_final(runs, path):
                   [l.replace(" (", "\n(") for l, _ in runs], fontsize=7,  # "algo\n(folder)"
                   rotation=30 if tilt else 0, ha="right" if tilt else "center")
     ax.set(title=f"eval goal ({g})", ylabel="success rate", ylim=(-0.03, 1.05))
-  axes[0][0].legend(fontsize=8)
+  axes.flat[0].legend(fontsize=8)
   fig.tight_layout()
   fig.savefig(path, dpi=100)
   plt.close(fig)

@@ -127,6 +127,19 @@ def test_compare_names_its_figures_from_the_repository_root(tmp_path):
   assert compare._shown(str(tmp_path / "cmp")) == str(tmp_path / "cmp")
 
 
+def test_best_final_stacks_its_panels_for_a_sweep(tmp_path):
+  """Fig. 6's panels sit side by side for a few runs and one above the other for a sweep's many
+  (more than 6), where a strip of three ever wider panels was too wide to read."""
+  import matplotlib.image
+  summ = {k: {"a": [0.0, 1.0], "b": [1.0, 1.0], "c": [0.0, 0.5]}
+          for k in ("best_success", "final_success")}
+  for n, tall in ((3, False), (7, True)):
+    path = str(tmp_path / f"bf{n}.png")
+    results.plot_best_final([(f"run{i}", summ) for i in range(n)], path)
+    h, w = matplotlib.image.imread(path).shape[:2]
+    assert (h > w) == tall, (n, h, w)
+
+
 def test_iqm_difference_on_synthetic_seeds():
   """Known answers: the same seeds twice give 0 with a CI around it and p = 1; draws from one
   distribution give a CI that covers 0; well-separated ones a CI that excludes it, p < 0.001."""
