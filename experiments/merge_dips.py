@@ -1,6 +1,7 @@
 """Success by env steps since HiRL's last merge: does θ_h ← βθ_s + (1 − β)θ_h set the high level back?
 
     python experiments/merge_dips.py OUT1 OUT2 ... [--goal G ...] [--every N]
+    python experiments/merge_dips.py OUT1 ... --falls 0.8 [--split 2400] [--goal G ...]
 
 Each OUT is a folder run.py wrote. Merges end HiRL's phases at t_init + k t_student, k = 1 ..
 ⌊(budget − t_init) / t_student⌋ (`Trainer.n_phases`; the budget is `steps` rounded up to whole
@@ -11,6 +12,11 @@ with the number of (seed, goal, evaluation) rows behind it. A run without merges
 read on the phase clock its config's t_init and t_student would give: a control with no merges at
 those steps. `--every N` also splits the run into windows of N env steps (β falls from
 beta_start to beta_end over the merges, so later windows merge with a smaller β).
+
+`--falls T` counts losses instead: for each seed and goal, every evaluation after the first
+merge whose previous evaluation had success >= T is counted by its steps since the last merge,
+and it "fell" when its own success is below T. `--split N` adds Fisher's exact test (two-sided)
+of the fall rate at offsets below N against N and above: do held goals fall right after merges?
 """
 
 import argparse
@@ -49,6 +55,40 @@ def by_offset(rows, merges, goals, every=None) -> dict:
   return {k: (float(np.mean(v)), len(v)) for k, v in sorted(cells.items())}
 
 
+def falls_by_offset(rows, merges, goals, threshold) -> dict:
+  """{offset: (held, fell)} over the rows of `goals`: for each (seed, goal) and each pair of
+  consecutive evaluations (a, b) with b at or after the first merge and success at a >=
+  `threshold`, offset = b minus the last merge at or before b; `held` counts such pairs and
+  `fell` those whose success at b is below `threshold`."""
+  merges = sorted(merges)
+  series = collections.defaultdict(dict)
+  for r in rows:
+    if r["goal"] in goals:
+      series[(r["seed"], r["goal"])][r["step"]] = r["success"]
+  held, fell = collections.Counter(), collections.Counter()
+  for s in series.values():
+    steps = sorted(s)
+    for a, b in zip(steps, steps[1:]):
+      if not merges or b < merges[0] or s[a] < threshold:
+        continue
+      off = b - max(m for m in merges if m <= b)
+      held[off] += 1
+      fell[off] += s[b] < threshold
+  return {off: (held[off], fell[off]) for off in sorted(held)}
+
+
+def split_test(falls: dict, split: int) -> dict:
+  """Falls before `split` steps since a merge against at or after it: counts and Fisher's exact
+  test (two-sided) on them."""
+  from scipy import stats
+  early = [v for off, v in falls.items() if off < split]
+  late = [v for off, v in falls.items() if off >= split]
+  eh, ef = sum(h for h, _ in early), sum(f for _, f in early)
+  lh, lf = sum(h for h, _ in late), sum(f for _, f in late)
+  p = float(stats.fisher_exact([[ef, eh - ef], [lf, lh - lf]]).pvalue) if eh and lh else None
+  return {"early": (eh, ef), "late": (lh, lf), "p": p}
+
+
 def main(argv):
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("runs", nargs="+")
@@ -57,7 +97,19 @@ def main(argv):
                       "the run's)")
   p.add_argument("--every", type=int, default=None,
                  help="also split by windows of this many env steps")
+  p.add_argument("--falls", type=float, default=None, metavar="T",
+                 help="count evaluations that fall below success T after one at or above it")
+  p.add_argument("--split", type=int, default=None, metavar="N",
+                 help="with --falls: Fisher's test of falls at < N steps since a merge vs later")
   a = p.parse_args(argv)
+  if a.falls is not None and not 0.0 < a.falls <= 1.0:
+    print(f"merge_dips.py: --falls {a.falls}: must be a success level in (0, 1]",
+          file=sys.stderr)
+    return 2
+  if a.split is not None and (a.falls is None or a.split <= 0):
+    print(f"merge_dips.py: --split {a.split}: needs --falls and a positive number of env "
+          f"steps", file=sys.stderr)
+    return 2
   if a.every is not None and a.every <= 0:
     print(f"merge_dips.py: --every {a.every}: must be a positive number of env steps",
           file=sys.stderr)
@@ -90,6 +142,9 @@ def main(argv):
     print(f"{c['algo']} ({os.path.basename(os.path.normpath(folder))}), {seeds} seeds, "
           f"goals {'; '.join(goals)}; {len(merges)} {what} every {t['t_student']} steps from "
           f"{merges[0] if merges else '-'}")
+    if a.falls is not None:
+      _print_falls(falls_by_offset(rows, merges, set(goals), a.falls), a.falls, a.split)
+      continue
     table = by_offset(rows, merges, set(goals), a.every)
     if not table:
       print("  no evaluation after the first merge")
@@ -99,6 +154,21 @@ def main(argv):
       win = f"{w * a.every}-{(w + 1) * a.every}" if a.every else ""
       print(f"  {win:>16s} {off:17d} {m:8.2f} {n:5d}")
   return 0
+
+
+def _print_falls(falls, threshold, split):
+  print(f"  {'steps since merge':>17s} {'held before':>11s} {'fell':>5s} {'share':>6s}"
+        f"   (held: previous evaluation >= {threshold:g}; fell: this one below it)")
+  for off, (h, f) in falls.items():
+    print(f"  {off:17d} {h:11d} {f:5d} {f / h:6.2f}")
+  h, f = sum(v[0] for v in falls.values()), sum(v[1] for v in falls.values())
+  print(f"  {'all':>17s} {h:11d} {f:5d} {f / h if h else 0.0:6.2f}")
+  if split is not None:
+    t = split_test(falls, split)
+    (eh, ef), (lh, lf) = t["early"], t["late"]
+    p = "-" if t["p"] is None else f"{t['p']:.2g}"
+    print(f"  fell at < {split} steps since a merge: {ef}/{eh}; at >= {split}: {lf}/{lh}; "
+          f"Fisher p = {p}")
 
 
 if __name__ == "__main__":

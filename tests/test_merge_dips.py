@@ -75,3 +75,45 @@ def test_main_on_a_run_folder_and_its_refusals(tmp_path, capsys):
   results.write_csv(str(brax / "metrics.csv"), rows)
   assert merge_dips.main([str(brax)]) == 2
   assert "brax_sac" in capsys.readouterr().err
+
+
+def test_falls_by_steps_since_the_last_merge():
+  # goal "a" at 0.8: seed 0 holds it at step 4 (9.0) and 12 and falls at the merges 10 and 20;
+  # both seeds hold it at 22, and at 24 seed 0 falls (0.5), seed 1 holds (1.0). Goal "b" is
+  # 0.5 throughout: never held at 0.8, held and never fallen from at 0.5
+  falls = merge_dips.falls_by_offset(_rows(), [10, 20], {"a"}, 0.8)
+  assert falls == {0: (3, 3), 4: (2, 1)}
+  assert merge_dips.falls_by_offset(_rows(), [10, 20], {"b"}, 0.8) == {}
+  assert merge_dips.falls_by_offset(_rows(), [10, 20], {"b"}, 0.5) == {0: (2, 0), 2: (4, 0),
+                                                                      4: (2, 0)}
+  assert merge_dips.falls_by_offset(_rows(), [], {"a"}, 0.8) == {}
+
+
+def test_falls_split_test_has_fishers_answer():
+  # [[3 fell, 0 held on], [1, 1]]: the hypergeometric gives P = 0.4 (observed) and 0.6, so p = 0.4
+  t = merge_dips.split_test({0: (3, 3), 4: (2, 1)}, 2)
+  assert t["early"] == (3, 3) and t["late"] == (2, 1)
+  assert t["p"] == pytest.approx(0.4)
+  # all 10 early ones fall, none of the 10 late: p = 2 / C(20, 10)
+  assert merge_dips.split_test({0: (10, 10), 5: (10, 0)}, 5)["p"] == pytest.approx(2 / 184756)
+  assert merge_dips.split_test({0: (3, 3)}, 5)["p"] is None  # nothing late to test against
+
+
+def test_main_counts_falls_and_refuses_bad_levels(tmp_path, capsys):
+  d = tmp_path / "run"
+  d.mkdir()
+  cfg = run.compose(["env=pointswitchback", "algo=hirl", "seeds=8", "steps=36000",
+                     "eval_every=2000"])
+  (d / "config.yaml").write_text(run._config_text(cfg))
+  rows = [{**r, "step": 12000 + 800 * r["step"], "seconds": 1.0} for r in _rows()]
+  results.write_csv(str(d / "metrics.csv"), rows)
+  assert merge_dips.main([str(d), "--goal", "a", "--falls", "0.8", "--split", "1600"]) == 0
+  lines = [l.split() for l in capsys.readouterr().out.splitlines()[2:]]
+  assert lines[:3] == [["0", "3", "3", "1.00"], ["3200", "2", "1", "0.50"],
+                       ["all", "5", "4", "0.80"]]
+  assert " ".join(lines[3]) == ("fell at < 1600 steps since a merge: 3/3; at >= 1600: 1/2; "
+                                "Fisher p = 0.4")
+  assert merge_dips.main([str(d), "--falls", "1.5"]) == 2
+  assert "--falls 1.5: must be a success level in (0, 1]" in capsys.readouterr().err
+  assert merge_dips.main([str(d), "--split", "1600"]) == 2
+  assert "--split 1600: needs --falls" in capsys.readouterr().err
