@@ -1,6 +1,6 @@
 """Overlays runs (e.g. hirl vs hiro vs hac vs td3) on one figure and prints one table.
 
-    python experiments/compare.py OUT1 OUT2 ... [--out compare] [--at-step N]
+    python experiments/compare.py OUT1 OUT2 ... [--out compare] [--at-step N] [--paired]
 
 Each OUT is a folder run.py wrote. Writes <out>/learning_curves.png and <out>/best_final.png
 and prints final and best success (mean, IQM, 95 % CI across seeds) per run and eval goal, and
@@ -13,6 +13,15 @@ CI and the Mann-Whitney U test's p-value across seeds, and the time to success c
 rank test (`results.time_to_success_difference`: seeds that never reached 0.8 rank last, both
 runs censored at the shorter one's last evaluation) and by Fisher's exact test on the counts
 of seeds that got there.
+
+`--paired`, for runs whose seed i started from the same PRNG key (the same root `seed` and
+`seeds`, or pools of such runs in the same order; `results.seed_streams`), also reads seed i of
+each run against seed i of the first: per eval goal, the pairs where the first run's final
+success is higher, lower or tied, with the exact sign test's p, and the pairs that reached
+success >= 0.8 in both runs, the first only, the other only or neither, with the exact McNemar
+test's p. Algorithms share a seed's streams only as far as they draw the same numbers (HiRL and
+HIRO: up to the student), so a paired reading is a sharper view of the same seeds, not a
+second experiment.
 """
 
 import argparse
@@ -63,6 +72,9 @@ def main(argv):
   p.add_argument("--at-step", type=int, default=None,
                  help="compare every run at this env step (its rows up to it), e.g. a common "
                       "budget of runs that went on for different lengths")
+  p.add_argument("--paired", action="store_true",
+                 help="also compare seed i of each run with seed i of the first (runs whose "
+                      "seeds share their PRNG keys)")
   a = p.parse_args(argv)
   for r in a.runs:
     for f in ("config.yaml", "metrics.csv", "summary.json"):
@@ -70,6 +82,17 @@ def main(argv):
         print(f"compare.py: {r} is not a run folder (no {f})", file=sys.stderr)
         return 2
   configs = [load_config(r) for r in a.runs]
+  if a.paired:
+    if len(a.runs) < 2:
+      print("compare.py: --paired needs two or more runs", file=sys.stderr)
+      return 2
+    first = results.seed_streams(configs[0])
+    for r, c in zip(a.runs[1:], configs[1:]):
+      if results.seed_streams(c) != first:
+        print(f"compare.py: --paired: {r}'s seeds do not start from {a.runs[0]}'s keys "
+              f"({_roots(c)} against {_roots(configs[0])}); pairs need the same root seed "
+              f"and seed count", file=sys.stderr)
+        return 2
   labels = [label_of(r, c) for r, c in zip(a.runs, configs)]
   clocks = [results.clock_seeds(c) for c in configs]
   w = max(34, *map(len, labels))  # the run column's width
@@ -134,8 +157,42 @@ def main(argv):
     print("reached, p: seeds of the first run and of this one with success >= 0.8 by the "
           "shorter run's last evaluation, and the rank test's p on the steps to get there "
           "(never = last); Fisher p: Fisher's exact test on those counts alone")
+  if a.paired:
+    _print_paired(labels, summaries, w)
   print(f"figures in {_shown(a.out)}/")
   return 0
+
+
+def _roots(config) -> str:
+  """Where a run's seeds come from, for --paired's refusal: its root seed and seed count, or
+  those of each run in a pool."""
+  if "pooled_from" in config:
+    n = lambda r: f"{len(r['seeds'])} seed{'' if len(r['seeds']) == 1 else 's'}"
+    return "a pool of " + ", ".join(f"seed={r['seed']} ({n(r)})" for r in config["pooled_from"])
+  return f"seed={config['seed']}, seeds={config['seeds']}"
+
+
+def _print_paired(labels, summaries, w):
+  print(f"\npaired by seed against {labels[0]} (seed i of both runs from the same PRNG key; "
+        "exact two-sided tests):")
+  print(f"{'run':{w}s} {'goal':8s} {'final higher/lower/tied':>23s} {'sign p':>7s} "
+        f"{'reached both/first/other/neither':>32s} {'McNemar p':>9s}")
+  for label, s in zip(labels[1:], summaries[1:]):
+    n = min(summaries[0]["seeds"], s["seeds"])  # workers runs: the seeds 0..k-1 finished
+    if n < max(summaries[0]["seeds"], s["seeds"]):
+      print(f"{label}: seeds 0-{n - 1} only, the ones both runs have finished")
+    for g in s["final_success"]:
+      if g not in summaries[0]["final_success"]:
+        continue
+      t = results.sign_test(summaries[0]["final_success"][g][:n], s["final_success"][g][:n])
+      budget = min(summaries[0]["step"], s["step"])
+      r = results.paired_reached(summaries[0]["first_success"][g]["steps"][:n],
+                                 s["first_success"][g]["steps"][:n], budget)
+      final = f"{t['wins']}/{t['losses']}/{t['ties']}"
+      reached = "/".join(str(r[k]) for k in ("both", "first_only", "other_only", "neither"))
+      print(f"{label:{w}s} {g:8s} {final:>23s} {t['p']:7.3f} {reached:>32s} {r['p']:9.3f}")
+  print("higher/lower: pairs where the first run's seed ends above/below this run's twin; "
+        "first/other: pairs where only that run's seed reached success >= 0.8")
 
 
 if __name__ == "__main__":

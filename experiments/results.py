@@ -84,6 +84,41 @@ def time_to_success_difference(a, b, budget: int) -> dict:
   return {"reached": [ra, rb], "median_steps": [med(ta), med(tb)], "p": p, "fisher_p": fisher}
 
 
+def seed_streams(config: dict) -> list[tuple[int, int, int]]:
+  """Each seed's PRNG stream as (root seed, seeds split from it, index), in the run's seed
+  order, from its config.yaml: seed i of a run is `jax.random.split(PRNGKey(seed), seeds)[i]`,
+  and a pool's seeds are its runs' in the order pooled. Two runs whose lists are equal started
+  each seed from the same key, so their seeds pair (compare.py --paired)."""
+  if "pooled_from" in config:
+    return [(int(r["seed"]), len(r["seeds"]), i) for r in config["pooled_from"]
+            for i in range(len(r["seeds"]))]
+  return [(int(config["seed"]), int(config["seeds"]), i) for i in range(int(config["seeds"]))]
+
+
+def sign_test(a, b) -> dict:
+  """Paired per-seed values: how many pairs have a > b (`wins`), a < b (`losses`), a == b
+  (`ties`), and the exact two-sided sign test's p on the untied pairs (binomial, 1/2; 1.0 when
+  every pair ties)."""
+  a, b = np.asarray(a, float), np.asarray(b, float)
+  if a.shape != b.shape:
+    raise ValueError(f"sign_test: {a.size} values against {b.size}; pairs need as many")
+  wins, losses = int((a > b).sum()), int((a < b).sum())
+  p = float(stats.binomtest(wins, wins + losses, 0.5).pvalue) if wins + losses else 1.0
+  return {"wins": wins, "losses": losses, "ties": int(a.size - wins - losses), "p": p}
+
+
+def paired_reached(a, b, budget: int) -> dict:
+  """Paired seeds' first success (`first_success` steps, None where never, after `budget`
+  counted as never): how many pairs got there in both runs, in the first only, in the other
+  only, in neither, and the exact McNemar test's p (the sign test on the two discordant
+  counts)."""
+  ra = censored_times(a, budget) <= budget
+  rb = censored_times(b, budget) <= budget
+  t = sign_test(ra, rb)
+  return {"both": int((ra & rb).sum()), "first_only": t["wins"], "other_only": t["losses"],
+          "neither": int((~ra & ~rb).sum()), "p": t["p"]}
+
+
 def seed_model(kind: str, mean: float, sd: float = 0.0):
   """A model of per-seed final success, for power estimates: `draw(rng, shape)`.
   - "solve": each seed solves the goal (1.0) with probability `mean`, else fails (0.0): the

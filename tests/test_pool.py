@@ -1,4 +1,5 @@
-"""experiments/pool.py on synthetic run folders: the pooled seeds' results, and its refusals."""
+"""experiments/pool.py on synthetic run folders: the pooled seeds' results, and its refusals;
+compare.py --paired on such folders and the paired tests behind it (results.sign_test)."""
 
 import json
 import os
@@ -164,3 +165,87 @@ def test_other_refusals(tmp_path, capsys):
   yaml.safe_dump(cfg, open(os.path.join(d, "config.yaml"), "w"))
   assert pool.main([a, d, "--out", str(tmp_path / "r")]) == 2
   assert "seeds [0]" in capsys.readouterr().err
+
+
+def test_sign_test_and_paired_reached_have_known_answers():
+  assert results.sign_test([1.0] * 11 + [0.0] * 3, [0.0] * 11 + [0.0] * 3) == {
+      "wins": 11, "losses": 0, "ties": 3, "p": pytest.approx(2 / 2 ** 11)}
+  assert results.sign_test([1, 1, 1, 0], [0, 0, 0, 1])["p"] == pytest.approx(10 / 16)
+  assert results.sign_test([0.5, 0.5], [0.5, 0.5]) == {"wins": 0, "losses": 0, "ties": 2,
+                                                       "p": 1.0}
+  with pytest.raises(ValueError, match="3 values against 2"):
+    results.sign_test([1, 0, 1], [0, 1])
+  # the 300 comes after the budget of 250: never, like None
+  r = results.paired_reached([100, None, 200, None, 300], [None, None, 100, 50, None], 250)
+  assert r == {"both": 1, "first_only": 1, "other_only": 1, "neither": 2, "p": 1.0}
+  r = results.paired_reached([100] * 9, [None] * 9, 250)
+  assert r["first_only"] == 9 and r["p"] == pytest.approx(2 / 2 ** 9)
+
+
+def test_seed_streams_of_runs_and_pools():
+  assert results.seed_streams({"seed": 3, "seeds": 2}) == [(3, 2, 0), (3, 2, 1)]
+  pooled = {"pooled_from": [{"seed": 0, "seeds": [0, 1]}, {"seed": 8, "seeds": [2]}]}
+  assert results.seed_streams(pooled) == [(0, 2, 0), (0, 2, 1), (8, 1, 0)]
+  # split(PRNGKey(0), 3)[0] need not be split(PRNGKey(0), 2)[0]: other seed counts do not pair
+  assert results.seed_streams({"seed": 0, "seeds": 3})[:2] != results.seed_streams(pooled)[:2]
+
+
+def test_compare_paired_reads_seed_i_against_seed_i(tmp_path, capsys):
+  a = _run(tmp_path / "a", 0, [[0.9, 1.0], [0.0, 0.0], [0.5, 0.9]])
+  b = _run(tmp_path / "b", 0, [[0.0, 0.2], [0.0, 0.0], [0.9, 0.1]])
+  assert compare.main([a, b, "--out", str(tmp_path / "cmp"), "--paired"]) == 0
+  out = capsys.readouterr().out
+  paired = out[out.index("paired by seed"):].splitlines()
+  rows = {line.split()[2]: line.split()[3:] for line in paired if line.startswith("hiro (b)")}
+  # 16,0 final: a 1.0, 0.0, 0.9 against b 0.2, 0.0, 0.1; reached >= 0.8: a seeds 0 and 2, b 2
+  assert rows["16,0"] == ["2/0/1", "0.500", "1/1/0/1", "1.000"]
+  # 0,16 (1 - the first goal's): final 0.0, 1.0, 0.1 against 0.8, 1.0, 0.9; reached: a seed
+  # 1, b all three
+  assert rows["0,16"] == ["0/2/1", "0.500", "1/0/2/0", "0.500"]
+  assert "paired by seed" not in _compare(a, b, tmp_path, capsys)  # only when asked
+
+
+def _compare(a, b, tmp_path, capsys):
+  assert compare.main([a, b, "--out", str(tmp_path / "cmp")]) == 0
+  return capsys.readouterr().out
+
+
+def test_compare_paired_refuses_runs_that_do_not_share_keys(tmp_path, capsys):
+  a = _run(tmp_path / "a", 0, [[0.9, 1.0], [0.0, 0.0]])
+  other_root = _run(tmp_path / "b", 1, [[0.0, 0.2], [0.0, 0.0]])
+  more_seeds = _run(tmp_path / "c", 0, [[0.0, 0.2], [0.0, 0.0], [0.1, 0.1]])
+  for b, words in ((other_root, "seed=1, seeds=2 against seed=0, seeds=2"),
+                   (more_seeds, "seed=0, seeds=3 against seed=0, seeds=2")):
+    assert compare.main([a, b, "--out", str(tmp_path / "cmp"), "--paired"]) == 2
+    err = capsys.readouterr().err
+    assert "--paired" in err and words in err, err
+  assert compare.main([a, "--out", str(tmp_path / "cmp"), "--paired"]) == 2
+  assert "--paired needs two or more runs" in capsys.readouterr().err
+
+
+def test_compare_paired_pairs_pools_of_the_same_runs(tmp_path, capsys):
+  pools = []
+  for name, x in (("p", 0.9), ("q", 0.1)):  # two algorithms, each run at roots 0 and 8
+    r0 = _run(tmp_path / f"{name}0", 0, [[x, x]])
+    r8 = _run(tmp_path / f"{name}8", 8, [[x, x], [x, x]])
+    assert pool.main([r0, r8, "--out", str(tmp_path / name)]) == 0
+    pools.append(str(tmp_path / name))
+  capsys.readouterr()
+  assert compare.main(pools + ["--out", str(tmp_path / "cmp"), "--paired"]) == 0
+  line = [l for l in capsys.readouterr().out.splitlines() if l.startswith("hiro (q)")][-2]
+  assert line.split()[3:] == ["3/0/0", "0.250", "0/3/0/0", "0.250"]
+  swapped = str(tmp_path / "r")  # the same runs pooled the other way round: seeds in other order
+  assert pool.main([str(tmp_path / "q8"), str(tmp_path / "q0"), "--out", swapped]) == 0
+  assert compare.main([pools[0], swapped, "--out", str(tmp_path / "cmp"), "--paired"]) == 2
+  assert "a pool of seed=8 (2 seeds), seed=0 (1 seed)" in capsys.readouterr().err
+
+
+def test_compare_paired_reads_the_seeds_both_runs_have_finished(tmp_path, capsys):
+  # a workers=2 run stopped after 2 of its 3 seeds: its summary holds seeds 0 and 1
+  a = _run(tmp_path / "a", 0, [[0.9, 1.0], [0.9, 1.0], [0.0, 0.0]])
+  b = _run(tmp_path / "b", 0, [[0.0, 0.0], [0.0, 0.0]], seeds=3, workers=2)
+  assert compare.main([a, b, "--out", str(tmp_path / "cmp"), "--paired"]) == 0
+  out = capsys.readouterr().out
+  assert "hiro (b): seeds 0-1 only, the ones both runs have finished" in out
+  row = [l for l in out.splitlines() if l.startswith("hiro (b)")][-2].split()
+  assert row[2:] == ["16,0", "2/0/0", "0.500", "0/2/0/0", "0.500"]
