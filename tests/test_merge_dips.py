@@ -47,17 +47,22 @@ def test_success_by_steps_since_the_last_merge():
   assert merge_dips.by_offset(_rows(), [], {"a"}) == {}
 
 
-def test_main_on_a_run_folder_and_its_refusals(tmp_path, capsys):
+def _run_folder(tmp_path):
+  """A real HiRL config (t_init 12000, t_student 8000: merges at 20000, 28000 and 36000) with 8
+  seeds of which 2 finished, and the synthetic rows at 12000 + 800 x step (their merges at 10
+  and 20 become 20000 and 28000). -> (folder, its rows)"""
   d = tmp_path / "run"
   d.mkdir()
-  # a real HiRL config (t_init 12000, t_student 8000: merges at 20000, 28000 and 36000) with 8
-  # seeds of which 2 finished, and the synthetic rows at 12000 + 800 x step (their merges at 10
-  # and 20 become 20000 and 28000)
   cfg = run.compose(["env=pointswitchback", "algo=hirl", "seeds=8", "steps=36000",
                      "eval_every=2000"])
   (d / "config.yaml").write_text(run._config_text(cfg))
   rows = [{**r, "step": 12000 + 800 * r["step"], "seconds": 1.0} for r in _rows()]
   results.write_csv(str(d / "metrics.csv"), rows)
+  return d, rows
+
+
+def test_main_on_a_run_folder_and_its_refusals(tmp_path, capsys):
+  d, rows = _run_folder(tmp_path)
   assert merge_dips.main([str(d), "--goal", "a"]) == 0
   out = capsys.readouterr().out
   assert "hirl (run), 2 seeds, goals a; 3 merges every 8000 steps from 20000" in out
@@ -100,13 +105,7 @@ def test_falls_split_test_has_fishers_answer():
 
 
 def test_main_counts_falls_and_refuses_bad_levels(tmp_path, capsys):
-  d = tmp_path / "run"
-  d.mkdir()
-  cfg = run.compose(["env=pointswitchback", "algo=hirl", "seeds=8", "steps=36000",
-                     "eval_every=2000"])
-  (d / "config.yaml").write_text(run._config_text(cfg))
-  rows = [{**r, "step": 12000 + 800 * r["step"], "seconds": 1.0} for r in _rows()]
-  results.write_csv(str(d / "metrics.csv"), rows)
+  d, _ = _run_folder(tmp_path)
   assert merge_dips.main([str(d), "--goal", "a", "--falls", "0.8", "--split", "1600"]) == 0
   lines = [l.split() for l in capsys.readouterr().out.splitlines()[2:]]
   assert lines[:3] == [["0", "3", "3", "1.00"], ["3200", "2", "1", "0.50"],
