@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 
 from hirl_jax.buffer import buffer_add, buffer_init, buffer_sample
+from hirl_jax.runtime import tune_malloc
 
 ITEM = {"obs": jnp.zeros(30), "action": jnp.zeros(8), "reward": jnp.zeros(()),
         "next_obs": jnp.zeros(30)}
@@ -35,6 +36,7 @@ def cost_us(capacity: int, reps: int = 200) -> float:
 
 
 def main() -> None:
+  tune_malloc()  # as experiments/run.py sets it (hirl_jax/runtime.py)
   base = None
   print(f"{'capacity':>10} {'us / (insert 128 + sample 100)':>32} {'vs 1e3':>7}")
   for cap in (1_000, 10_000, 100_000, 1_000_000):

@@ -23,6 +23,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hirl_jax.agent import Batch, TD3Hyper, TD3Nets, actor_step, critic_step, td3_init  # noqa: E402
+from hirl_jax.runtime import tune_malloc  # noqa: E402
 
 
 def updates_fn(nets, steps, batch=100):
@@ -43,6 +44,7 @@ def updates_fn(nets, steps, batch=100):
 
 
 def main():
+  tune_malloc()  # as experiments/run.py sets it (hirl_jax/runtime.py)
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("--rounds", type=int, default=7)
   p.add_argument("--steps", type=int, default=200)

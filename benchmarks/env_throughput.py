@@ -22,6 +22,7 @@ import numpy as np
 
 import envs
 from envs.maze import build_xml
+from hirl_jax.runtime import tune_malloc
 
 
 def compile_rollout(env, batch: int, steps: int):
@@ -105,6 +106,7 @@ def c_rate(xml: str, frame_skip: int, steps: int, procs: int) -> float:
 
 
 def main() -> None:
+  tune_malloc()  # as experiments/run.py sets it (hirl_jax/runtime.py)
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("--tasks", default="antmaze,antpush,antfall,pointmaze")
   p.add_argument("--batches", default="1,16,128")

@@ -27,9 +27,11 @@ import numpy as np  # noqa: E402
 
 from hirl_jax.train import vmap_seeds  # noqa: E402
 from train_throughput import build, timed  # noqa: E402
+from hirl_jax.runtime import tune_malloc  # noqa: E402
 
 
 def main():
+  tune_malloc()  # as experiments/run.py sets it (hirl_jax/runtime.py)
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("--env", default="antmaze")
   p.add_argument("--algo", default="hiro")

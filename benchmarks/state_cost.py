@@ -24,9 +24,11 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from hirl_jax import load_policy  # noqa: E402
+from hirl_jax.runtime import tune_malloc  # noqa: E402
 
 
 def main():
+  tune_malloc()  # as experiments/run.py sets it (hirl_jax/runtime.py)
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("run", help="a run folder of experiments/run.py (hierarchical or td3)")
   p.add_argument("--seed", type=int, default=0)

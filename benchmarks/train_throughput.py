@@ -3,6 +3,7 @@ cold compile time and peak memory.
 
     python benchmarks/train_throughput.py [--envs antmaze,pointmaze] [--seeds 1,10]
         [--iters 20] [--algo hiro,hirl] [--set key=value ...] [--rss] [--no-compile]
+        [--no-tune-malloc]
 
 For each task and seed count it times `iters` training iterations (collection and every update
 the paper's schedule owes, no evaluation) inside one jitted scan, then the updates alone, and
@@ -14,7 +15,8 @@ run (batch 100 through 300 x 300 layers), and --seeds 10 against 10 x 1 seed.
 `--rss` reruns each case in a fresh process and reports its peak RSS. Each algorithm after the
 first is also reported as a cost ratio against the first (HiRL against HIRO by default). HiRL
 is timed in its student phase (its costliest: the student's updates run beside the high
-level's).
+level's). Like experiments/run.py it first sets `hirl_jax.runtime.tune_malloc()`;
+`--no-tune-malloc` leaves glibc's defaults (benchmarks/malloc_tuning.py compares the two).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import envs  # noqa: E402
+from hirl_jax.runtime import tune_malloc  # noqa: E402
 from hirl_jax.train import Hyper, TrainConfig, config_for_algo, make_train, vmap_seeds  # noqa: E402
 
 # Task settings for the benchmark: each task's runner config (experiments/configs/env).
@@ -139,10 +142,13 @@ def run_case(task, algo, seeds, iters, sets):
   f_train = f_train.lower(st).compile()
   compile_s = time.perf_counter() - t0
   st = f_train(st)  # fills the buffers a little
+  faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
   t_train, st = timed(f_train, st, donated=True)
+  faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults  # over 1 + 3 calls
   t_upd, _ = timed(jax.jit(updates_only, donate_argnums=0), st, donated=True)
   steps = iters * tr.cfg.steps_per_iter
   return dict(task=task, seeds=seeds, sps_per_seed=steps / t_train,
+              faults_per_step=faults / (4 * steps * seeds),
               flops=update_flops(tr) * iters * seeds / t_upd, upd_frac=t_upd / t_train,
               compile_s=compile_s, rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 
@@ -166,8 +172,12 @@ def main():
   p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value")
   p.add_argument("--rss", action="store_true", help="peak RSS per case, each in a fresh process")
   p.add_argument("--no-compile", action="store_true", help="skip the cold-compile figures")
+  p.add_argument("--no-tune-malloc", action="store_true",
+                 help="leave glibc malloc's defaults (hirl_jax.runtime.tune_malloc)")
   p.add_argument("--case", help=argparse.SUPPRESS)  # internal: one case as JSON, for --rss
   a = p.parse_args()
+  if not a.no_tune_malloc:
+    tune_malloc()
   if a.case:
     c = json.loads(a.case)
     print(json.dumps(run_case(c["task"], c["algo"], c["seeds"], a.iters, a.set)))
@@ -185,6 +195,7 @@ def main():
         if a.rss:
           case = json.dumps({"task": task, "algo": algo, "seeds": seeds})
           cmd = [sys.executable, __file__, "--case", case, "--iters", str(a.iters)]
+          cmd += ["--no-tune-malloc"] if a.no_tune_malloc else []
           cmd += sum((["--set", s] for s in a.set), [])
           r = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True)
                          .stdout.strip().splitlines()[-1])

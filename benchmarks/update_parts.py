@@ -31,9 +31,11 @@ import numpy as np  # noqa: E402
 from hirl_jax import hiro  # noqa: E402
 from hirl_jax.agent import Batch, TD3Hyper, TD3Nets, actor_step, critic_step, td3_init  # noqa: E402
 from train_throughput import matmul_peaks, mlp_flops, timed  # noqa: E402
+from hirl_jax.runtime import tune_malloc  # noqa: E402
 
 
 def main():
+  tune_malloc()  # as experiments/run.py sets it (hirl_jax/runtime.py)
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("--steps", type=int, default=200)
   p.add_argument("--rounds", type=int, default=5)

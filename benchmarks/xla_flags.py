@@ -27,34 +27,39 @@ DEFAULT_FLAGS = (
 )
 
 
-def one_case(task, algo, flag, sets, iters):
+def one_case(task, algo, flag, sets, iters, args=()) -> dict:
+  """`train_throughput.py --case` in a fresh process, with XLA flag `flag`, TrainConfig `--set`
+  values `sets` and extra command-line `args`: its result dict (sps_per_seed, flops, ...)."""
   case = json.dumps({"task": task, "algo": algo, "seeds": 1})
   cmd = [sys.executable, os.path.join(os.path.dirname(__file__), "train_throughput.py"),
-         "--case", case, "--iters", str(iters)] + sum((["--set", s] for s in sets), [])
+         "--case", case, "--iters", str(iters), *args] + sum((["--set", s] for s in sets), [])
   env = dict(os.environ, XLA_FLAGS=" ".join(f for f in (os.environ.get("XLA_FLAGS", ""), flag) if f))
   out = subprocess.run(cmd, capture_output=True, text=True, env=env)
   if out.returncode:
-    raise RuntimeError(f"flag {flag!r} failed:\n{out.stderr[-2000:]}")
-  return json.loads(out.stdout.strip().splitlines()[-1])["sps_per_seed"]
+    raise RuntimeError(f"case {flag!r} {list(args)} failed:\n{out.stderr[-2000:]}")
+  return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def alternating_rounds(cases: dict, rounds: int, task: str, algo: str, iters: int,
                        title: str, width: int = 72) -> dict:
-  """cases: name -> (XLA flag, TrainConfig `--set` values), the first being the baseline. Runs
-  `rounds` rounds, each case once per round in a fresh process; prints every round's env
-  steps/s, then per case the median and the median per-round ratio to the baseline."""
-  sps = {c: [] for c in cases}
+  """cases: name -> (XLA flag, TrainConfig `--set` values[, extra train_throughput args]), the
+  first being the baseline. Runs `rounds` rounds, each case once per round in a fresh process;
+  prints every round's env steps/s, then per case the median and the median per-round ratio to
+  the baseline. Returns name -> the rounds' result dicts (`one_case`)."""
+  runs = {c: [] for c in cases}
   for r in range(rounds):
-    for c, (flag, sets) in cases.items():
-      sps[c].append(one_case(task, algo, flag, sets, iters))
-      print(f"round {r + 1} {c:{width}s} {sps[c][-1]:7.1f} env steps/s", flush=True)
+    for c, (flag, sets, *args) in cases.items():
+      runs[c].append(one_case(task, algo, flag, sets, iters, *args))
+      print(f"round {r + 1} {c:{width}s} {runs[c][-1]['sps_per_seed']:7.1f} env steps/s",
+            flush=True)
+  sps = {c: [x["sps_per_seed"] for x in runs[c]] for c in cases}
   base = sps[next(iter(cases))]
   print(f"\n{title}, median of {rounds} alternating rounds")
   print(f"{'case':{width}s} {'env steps/s':>11s} {'x baseline':>10s}")
   for c in cases:
     ratio = statistics.median(x / b for x, b in zip(sps[c], base))
     print(f"{c:{width}s} {statistics.median(sps[c]):11.1f} {ratio:10.2f}")
-  return sps
+  return runs
 
 
 def main():

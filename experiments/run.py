@@ -264,7 +264,8 @@ def seed_keys(cfg):
   return keys if cfg.only_seed is None else keys[cfg.only_seed:cfg.only_seed + 1]
 
 
-NOT_COMPARED = ("out", "compile")  # a run may resume elsewhere, or compiled otherwise
+NOT_COMPARED = ("out", "compile", "tune_malloc")  # a run may resume elsewhere, or compiled or
+# allocated otherwise: none of these changes the maths
 
 
 def _config_text(cfg, for_comparing: bool = False) -> str:
@@ -518,10 +519,21 @@ def _programs(cfg, trainer):
   return _PROGRAMS[key]
 
 
+def apply_tune_malloc(cfg) -> None:
+  """`tune_malloc=true` (the default): `hirl_jax.runtime.tune_malloc()` for this process, set
+  before JAX allocates (the same floats; benchmarks/malloc_tuning.py measures the speed)."""
+  if not isinstance(cfg.tune_malloc, bool):
+    raise UsageError(f"tune_malloc={cfg.tune_malloc!r}: must be true or false")
+  if cfg.tune_malloc:
+    from hirl_jax.runtime import tune_malloc
+    tune_malloc()
+
+
 def main(argv: list[str]) -> int:
   t_start = time.perf_counter()  # the `seconds` column counts from here: compile included
   try:
     cfg = compose(argv)
+    apply_tune_malloc(cfg)
     if cfg.algo.startswith("brax_"):
       blocks = build_brax(cfg, argv)
       return main_brax(cfg, blocks, prepare_out(cfg), t_start)

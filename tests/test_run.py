@@ -311,10 +311,11 @@ def _without_compile(args):
 
 
 def test_a_run_resumes_with_either_compile(tiny_run):
-  """compile changes how the programs are compiled, not what they compute: resume=true accepts
-  either (and still rejects a changed setting)."""
+  """compile and tune_malloc change how the programs are compiled and where freed memory goes,
+  not what they compute: resume=true accepts either (and still rejects a changed setting)."""
   args = _without_compile(TINY) + ["algo=hiro", f"out={tiny_run}", "resume=true"]
   assert run._same_config(tiny_run / "config.yaml", run.compose(args + ["compile=optimized"]))
+  assert run._same_config(tiny_run / "config.yaml", run.compose(args + ["tune_malloc=false"]))
   other = [a.replace("seeds=2", "seeds=3") for a in args]
   assert not run._same_config(tiny_run / "config.yaml", run.compose(other + ["compile=quick"]))
 
@@ -336,6 +337,16 @@ def test_compile_picks_the_training_programs_compiler_options(monkeypatch):
     assert seen == [want, want], mode
 
 
+def test_tune_malloc_is_applied_unless_false(monkeypatch):
+  from hirl_jax import runtime
+  calls = []
+  monkeypatch.setattr(runtime, "tune_malloc", lambda: calls.append(1) or True)
+  run.apply_tune_malloc(run.compose(TINY))
+  assert calls == [1]
+  run.apply_tune_malloc(run.compose(TINY + ["tune_malloc=false"]))
+  assert calls == [1]
+
+
 @pytest.mark.parametrize("args, words", [
     (["env=nope"], ["env"]), (["algo=nope"], ["algo"]), (["train.foo=1"], ["train.foo"]),
     (["steps=0"], ["steps", "0"]), (["seeds=-2"], ["seeds", "-2"]),
@@ -350,6 +361,7 @@ def test_compile_picks_the_training_programs_compiler_options(monkeypatch):
     (["resume=true"], ["resume", "no run"]), (["schedule=nope"], ["schedule", "nope", "fast"]),
     (["schedule=fast", "eval_every=1020"], ["eval_every", "1020", "40"]),
     (["compile=fast"], ["compile", "fast", "optimized, quick"]),
+    (["tune_malloc=yes"], ["tune_malloc", "yes", "true or false"]),
     (["workers=0"], ["workers", "0"]),
     ([f"workers={len(os.sched_getaffinity(0)) + 1}"], ["workers", "core", "allowed: 1 to"]),
     (["seeds=2", "only_seed=2"], ["only_seed", "2", "0 to 1"]),

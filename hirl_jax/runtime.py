@@ -1,0 +1,45 @@
+"""Process settings that make XLA's CPU programs run faster without touching their maths.
+
+`tune_malloc()` keeps glibc's malloc from giving large freed blocks back to the kernel. XLA:CPU's
+library fusions (YNNPACK) allocate their intermediates with malloc on every call; glibc serves a
+block above its mmap threshold with freshly mapped pages and unmaps it when it is freed, so each
+call page-faults its intermediates in again (HIRO's correction on Ant Maze: 10,000 x 300 floats,
+12 MB, per layer). With a fixed threshold above those blocks and a high trim threshold the freed
+blocks stay in the heap and the next call reuses them: `python benchmarks/malloc_tuning.py`
+measures the trainer with and without it in alternating fresh processes.
+
+Call it once, first thing in a process, before JAX allocates (experiments/run.py and the
+benchmarks do); elsewhere than glibc it does nothing.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import platform
+
+# glibc's mallopt parameters (malloc.h)
+M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD = -1, -2, -3
+
+MMAP_THRESHOLD = 32 << 20  # the largest every glibc accepts (older ones cap it at 32 MiB)
+TRIM_THRESHOLD = 1 << 30  # free memory kept at the heap's top before it is returned
+TOP_PAD = 64 << 20  # the heap grows by at least this, so fewer growths fault fewer pages
+
+
+def tune_malloc(mmap_threshold: int = MMAP_THRESHOLD, trim_threshold: int = TRIM_THRESHOLD,
+                top_pad: int = TOP_PAD) -> bool:
+  """Sets glibc malloc's mmap threshold, trim threshold and top pad (bytes) for this process.
+  Returns True if glibc accepted all three, False where this is not glibc. Setting the mmap
+  threshold also turns off glibc's own adjustment of it. Raises ValueError, naming the
+  setting, on a value outside 0 to 2**31 - 1 or one glibc refuses."""
+  if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+    return False
+  libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+  for name, param, value in (("mmap_threshold", M_MMAP_THRESHOLD, mmap_threshold),
+                             ("trim_threshold", M_TRIM_THRESHOLD, trim_threshold),
+                             ("top_pad", M_TOP_PAD, top_pad)):
+    if not 0 <= value < 2 ** 31 or libc.mallopt(param, value) != 1:
+      raise ValueError(f"tune_malloc: {name}={value!r} refused; allowed: 0 to 2**31 - 1 bytes "
+                       f"that this glibc's mallopt accepts ({MMAP_THRESHOLD} for mmap_threshold "
+                       f"is accepted by every glibc)")
+  return True
