@@ -2,7 +2,6 @@
 
 - The persistent compilation cache keeps reruns of the suite fast. It is the one
   experiments/run.py uses ($JAX_COMPILATION_CACHE_DIR, else the repository's .jax_cache).
-- glibc malloc is tuned as the runner tunes it (`hirl_jax.runtime.tune_malloc`).
 - `make test` runs pytest-xdist with `--dist loadfile`: each test file is one unit of work, so
   its module-scoped fixtures and compiled programs are made once, in one worker. Here that
   scheduler also keeps the files of each of GROUPS together, in one worker, so that they share
@@ -19,10 +18,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
                                 "experiments"))
 import run  # noqa: E402
 
-from hirl_jax.runtime import tune_malloc  # noqa: E402
-
 run.use_compilation_cache()
-tune_malloc()  # as the runner sets it: the same floats, fewer page faults (hirl_jax/runtime.py)
 
 GROUPS = {"tests/test_envs.py": "mjx-ants", "tests/test_faithful.py": "mjx-ants"}
 
