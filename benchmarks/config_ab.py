@@ -18,18 +18,14 @@ import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-from xla_flags import alternating_rounds  # noqa: E402
+from xla_flags import alternating_rounds, round_args  # noqa: E402
 
 
 def main():
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("--variant", action="append", required=True,
                  help="TrainConfig field=json value pairs, ';'-separated")
-  p.add_argument("--rounds", type=int, default=3)
-  p.add_argument("--task", default="antmaze")
-  p.add_argument("--algo", default="hiro")
-  p.add_argument("--iters", type=int, default=20)
-  p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value, all cases")
+  round_args(p)
   a = p.parse_args()
   cases = {"(baseline)": ("", a.set)}
   for v in a.variant:

@@ -23,16 +23,12 @@ import sys
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from xla_flags import alternating_rounds  # noqa: E402
+from xla_flags import alternating_rounds, round_args  # noqa: E402
 
 
 def main():
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-  p.add_argument("--rounds", type=int, default=5)
-  p.add_argument("--task", default="antmaze")
-  p.add_argument("--algo", default="hiro")
-  p.add_argument("--iters", type=int, default=20)
-  p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value")
+  round_args(p, rounds=5)
   a = p.parse_args()
   from hirl_jax.runtime import tune_malloc
   from train_throughput import matmul_peaks

@@ -62,14 +62,20 @@ def alternating_rounds(cases: dict, rounds: int, task: str, algo: str, iters: in
   return runs
 
 
-def main():
-  p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-  p.add_argument("--rounds", type=int, default=3)
+def round_args(p: argparse.ArgumentParser, rounds: int = 3) -> None:
+  """The options every alternating-rounds script takes: --rounds, --task, --algo, --iters and
+  --set (TrainConfig field=json value, all cases)."""
+  p.add_argument("--rounds", type=int, default=rounds)
   p.add_argument("--task", default="antmaze")
   p.add_argument("--algo", default="hiro")
   p.add_argument("--iters", type=int, default=20)
+  p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value, all cases")
+
+
+def main():
+  p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  round_args(p)
   p.add_argument("--flags", nargs="+", default=list(DEFAULT_FLAGS))
-  p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value")
   a = p.parse_args()
   cases = {f or "(no flag)": (f, a.set) for f in [""] + a.flags}
   alternating_rounds(cases, a.rounds, a.task, a.algo, a.iters, f"{a.task} {a.algo}, 1 seed")
