@@ -275,7 +275,8 @@ class Trainer:
       tested = jnp.logical_and(
           jnp.logical_not(warm), jax.random.uniform(k_test, (cfg.num_envs,)) < st.hyper.hac_test_prob)
     if cfg.hierarchical:
-      goal, from_student = self._subgoal(st, es0, k_goal, warm, True, student_on)
+      with jax.named_scope("subgoal"):
+        goal, from_student = self._subgoal(st, es0, k_goal, warm, True, student_on)
     else:
       goal, from_student = jnp.zeros((cfg.num_envs, 0)), jnp.zeros(cfg.num_envs, bool)
 
@@ -283,13 +284,16 @@ class Trainer:
       es, g, n_bad = carry
       k_act, k_bad = jax.random.split(k)
       obs_in = es.obs if cfg.hierarchical else self._flat_obs(es)
-      a = self._low_action(st, obs_in, g, k_act, warm, True, clean=tested)
-      es2 = jax.vmap(env.step)(es, a)
+      with jax.named_scope("act"):
+        a = self._low_action(st, obs_in, g, k_act, warm, True, clean=tested)
+      with jax.named_scope("physics"):
+        es2 = jax.vmap(env.step)(es, a)
       # A physics blow-up (non-finite state) in one env: that env alone restarts from a fresh
       # reset; its transition is recorded as "no move, reward 0", so nothing non-finite
       # reaches the buffers, and it is counted.
       bad = jnp.logical_not(jnp.isfinite(es2.obs).all(-1) & jnp.isfinite(es2.reward))
-      es2 = _select(bad, jax.vmap(self._reset)(jax.random.split(k_bad, cfg.num_envs)), es2)
+      with jax.named_scope("reset"):
+        es2 = _select(bad, jax.vmap(self._reset)(jax.random.split(k_bad, cfg.num_envs)), es2)
       s2 = jnp.where(bad[:, None], es.obs, es2.obs)
       o2 = jnp.where(bad[:, None], self._flat_obs(es), self._flat_obs(es2))
       task_r = jnp.where(bad, 0.0, es2.reward)
@@ -302,8 +306,9 @@ class Trainer:
     (es_end, _, n_bad), tr = jax.lax.scan(step, (es0, goal, jnp.zeros((), jnp.int32)),
                                           jax.random.split(k_steps, cfg.c))
     # tr leaves: (c, num_envs, ...). Episodes last a whole number of segments (validated).
-    fresh = jax.vmap(self._reset)(jax.random.split(k_reset, cfg.num_envs))
-    new_env = _select(es_end.done, fresh, es_end)
+    with jax.named_scope("reset"):
+      fresh = jax.vmap(self._reset)(jax.random.split(k_reset, cfg.num_envs))
+      new_env = _select(es_end.done, fresh, es_end)
     flat = lambda x: x.reshape((-1,) + x.shape[2:])
     one = jnp.ones(cfg.c * cfg.num_envs)  # the time limit is not terminal (SPEC §1.4)
     if cfg.hierarchical:
@@ -317,11 +322,14 @@ class Trainer:
                  "tg": es0.info["goal"], "d": jnp.ones(cfg.num_envs),
                  "tested": (tested if tested is not None else jnp.zeros(cfg.num_envs, bool)),
                  "seg": (es0.info["step"] // cfg.c).astype(jnp.int32)}
-      st = st.replace(hi_buf=buffer_add(st.hi_buf, hi_rows))
+      with jax.named_scope("store"):
+        st = st.replace(hi_buf=buffer_add(st.hi_buf, hi_rows))
     else:
       lo_rows = {"o": flat(tr["o"]), "a": flat(tr["a"]), "r": flat(tr["task_r"]),
                  "o2": flat(tr["o2"]), "d": one}
-    return (st.replace(env=new_env, lo_buf=buffer_add(st.lo_buf, lo_rows)),
+    with jax.named_scope("store"):
+      lo_buf = buffer_add(st.lo_buf, lo_rows)
+    return (st.replace(env=new_env, lo_buf=lo_buf),
             {"student": from_student.sum(), "resets": n_bad})
 
   # Learning ---------------------------------------------------------------------------------
@@ -340,8 +348,9 @@ class Trainer:
     if self.cfg.relabel:
       policy = (self.lo_nets.act_split(st.lo.actor) if self.cfg.shared_first_layer
                 else (lambda x: self.lo_nets.act(st.lo.actor, x)))
-      g = hiro.off_policy_correction(key, g, rows["states"], rows["actions"], policy, self.dims,
-                                     self.limits)
+      with jax.named_scope("correction"):
+        g = hiro.off_policy_correction(key, g, rows["states"], rows["actions"], policy,
+                                       self.dims, self.limits)
     tg = rows["tg"]
     return Batch(obs=jnp.concatenate([rows["states"][:, 0], tg], -1), action=g, reward=rows["r"],
                  next_obs=jnp.concatenate([rows["states"][:, -1], tg], -1), discount=rows["d"])
@@ -396,14 +405,17 @@ class Trainer:
 
     def critic_body(ts, k):
       k_s, k_t = jax.random.split(k)
-      batch = sample(k_s)
-      ts, loss = critic_step(nets, ts, batch, k_t, hp)
+      with jax.named_scope("sample"):
+        batch = sample(k_s)
+      with jax.named_scope("critic"):
+        ts, loss = critic_step(nets, ts, batch, k_t, hp)
       return ts, (loss, batch.obs)
 
     def body(ts, k):
       k_c, k_a = jax.random.split(k)
       ts, (closs, obs) = jax.lax.scan(critic_body, ts, jax.random.split(k_c, delay))
-      ts, aloss = actor_step(nets, ts, obs[-1], hp)  # on the last critic step's batch
+      with jax.named_scope("actor"):
+        ts, aloss = actor_step(nets, ts, obs[-1], hp)  # on the last critic step's batch
       return ts, (closs.mean(), aloss)
 
     ts, (cl, al) = jax.lax.scan(body, ts, jax.random.split(key, n_updates // delay))
@@ -416,24 +428,29 @@ class Trainer:
     lo_sample = lambda k: self._low_batch(buffer_sample(st.lo_buf, k, b))
     if self.cfg.algo == "hac":
       lo_sample = lambda k: self._hac_low_batch(st, k)
-    lo, lo_cl, lo_al = self._td3_updates(self.lo_nets, st.lo, st.hyper.lo, k_lo,
-                                         self.n_lo_updates, lo_sample)
+    with jax.named_scope("lo"):
+      lo, lo_cl, lo_al = self._td3_updates(self.lo_nets, st.lo, st.hyper.lo, k_lo,
+                                           self.n_lo_updates, lo_sample)
     st = st.replace(lo=lo)
     losses = {"lo_critic": lo_cl, "lo_actor": lo_al}
     if self.cfg.algo == "hac":
-      hi, hi_cl, hi_al = self._td3_updates(self.hi_nets, st.hi, st.hyper.hi, k_hi,
-                                           self.n_hi_updates, lambda k: self._hac_high_batch(st, k))
+      with jax.named_scope("hi"):
+        hi, hi_cl, hi_al = self._td3_updates(self.hi_nets, st.hi, st.hyper.hi, k_hi,
+                                             self.n_hi_updates,
+                                             lambda k: self._hac_high_batch(st, k))
       st = st.replace(hi=hi)
       losses.update(hi_critic=hi_cl, hi_actor=hi_al)
     elif self.cfg.student:
-      st, hi_losses = self._high_updates_with_student(st, k_hi, t)
+      with jax.named_scope("hi"):
+        st, hi_losses = self._high_updates_with_student(st, k_hi, t)
       losses.update(hi_losses)
     elif self.cfg.hierarchical:
       def hi_sample(k):
         k_s, k_r = jax.random.split(k)
         return self.high_batch(st, buffer_sample(st.hi_buf, k_s, b), k_r)
-      hi, hi_cl, hi_al = self._td3_updates(self.hi_nets, st.hi, st.hyper.hi, k_hi,
-                                           self.n_hi_updates, hi_sample)
+      with jax.named_scope("hi"):
+        hi, hi_cl, hi_al = self._td3_updates(self.hi_nets, st.hi, st.hyper.hi, k_hi,
+                                             self.n_hi_updates, hi_sample)
       st = st.replace(hi=hi)
       losses.update(hi_critic=hi_cl, hi_actor=hi_al)
     return st, losses
@@ -452,25 +469,30 @@ class Trainer:
       k_s, k_h = jax.random.split(k)
       k_s, k_r = jax.random.split(k_s)
       k_st, k_w = jax.random.split(jax.random.fold_in(k, STUDENT_STREAM))
-      batch = self.high_batch(st, buffer_sample(st.hi_buf, k_s, b), k_r)
-      s_batch = batch
-      if not cfg.relabel:
-        s_batch = self.high_batch(st, buffer_sample_recent(st.hi_buf, k_w, b, cfg.recent_window),
-                                  k_r)
-      qh1, qh2 = nets.q(hi.critic, s_batch.obs, s_batch.action)  # before hi's step, as a teacher
-      hi, l_h = critic_step(nets, hi, batch, k_h, hp.hi)
+      with jax.named_scope("sample"):
+        batch = self.high_batch(st, buffer_sample(st.hi_buf, k_s, b), k_r)
+        s_batch = batch
+        if not cfg.relabel:
+          s_batch = self.high_batch(
+              st, buffer_sample_recent(st.hi_buf, k_w, b, cfg.recent_window), k_r)
+      with jax.named_scope("critic"):
+        qh1, qh2 = nets.q(hi.critic, s_batch.obs, s_batch.action)  # before hi's step: a teacher
+        hi, l_h = critic_step(nets, hi, batch, k_h, hp.hi)
       eq9 = lambda q1, q2, y: hirl.eq9_student_critic_loss(q1, q2, y, qh1, qh2, alpha_q, nets.loss)
-      stu, l_s = critic_step(nets, stu, s_batch, k_st, hp.hi, loss_of_q=eq9)
+      with jax.named_scope("student_critic"):
+        stu, l_s = critic_step(nets, stu, s_batch, k_st, hp.hi, loss_of_q=eq9)
       return (hi, stu), (l_h, l_s, batch.obs, s_batch.obs)
 
     def body(carry, k):
       k_c, _ = jax.random.split(k)  # _td3_updates' actor key, which the actor step never uses
       (hi, stu), (l_h, l_s, obs, s_obs) = jax.lax.scan(
           critic_body, carry, jax.random.split(k_c, cfg.policy_delay))
-      pi_h = nets.act(hi.actor, s_obs[-1])
-      hi, a_h = actor_step(nets, hi, obs[-1], hp.hi)
+      with jax.named_scope("actor"):
+        pi_h = nets.act(hi.actor, s_obs[-1])
+        hi, a_h = actor_step(nets, hi, obs[-1], hp.hi)
       eq6 = lambda a, q1: hirl.eq6_student_actor_loss(q1, pi_h, a, hp.alpha_pi)
-      stu, a_s = actor_step(nets, stu, s_obs[-1], hp.hi, loss_of_action=eq6)
+      with jax.named_scope("student_actor"):
+        stu, a_s = actor_step(nets, stu, s_obs[-1], hp.hi, loss_of_action=eq6)
       return (hi, stu), (l_h.mean(), a_h, l_s.mean(), a_s)
 
     (hi, stu), (l_h, a_h, l_s, a_s) = jax.lax.scan(
@@ -536,7 +558,8 @@ class Trainer:
       phases_end = cfg.t_init + self.n_phases * cfg.t_student
       student_on = (t >= cfg.t_init) & (t < phases_end)
       phase_start = student_on & ((t - cfg.t_init) % cfg.t_student == 0)
-      st = jax.lax.cond(phase_start, self._start_phase, lambda s: s, st)
+      with jax.named_scope("new_student"):
+        st = jax.lax.cond(phase_start, self._start_phase, lambda s: s, st)
     key, k_seg, k_upd = jax.random.split(st.key, 3)
     st = st.replace(key=key)
 
@@ -556,7 +579,8 @@ class Trainer:
       k_end = (t_next - cfg.t_init) // cfg.t_student
       phase_end = ((t_next > cfg.t_init) & (t_next <= phases_end)
                    & ((t_next - cfg.t_init) % cfg.t_student == 0))
-      st = jax.lax.cond(phase_end, self._end_phase, lambda s, _: s, st, k_end)
+      with jax.named_scope("merge"):
+        st = jax.lax.cond(phase_end, self._end_phase, lambda s, _: s, st, k_end)
     st = st.replace(steps=st.steps + cfg.steps_per_iter)
     bad_loss = jnp.logical_not(jnp.all(jnp.isfinite(jnp.stack(list(losses.values())))))
     logs = {**losses, "updated": jnp.logical_not(warm), "physics_resets": counts["resets"],
@@ -638,7 +662,9 @@ class Trainer:
       losses["student_subgoals"] = logs["student_subgoals"].mean()
     key, k_eval = jax.random.split(st.key)
     st = st.replace(key=key)
-    return st, {**self.evaluate(st, k_eval), **losses, "steps": st.steps}
+    with jax.named_scope("evaluate"):
+      metrics = self.evaluate(st, k_eval)
+    return st, {**metrics, **losses, "steps": st.steps}
 
   def train(self, key: jax.Array, hyper: Hyper = Hyper()) -> tuple[TrainState, dict]:
     """The whole run: init, then every block. Metrics lead with the block axis."""
