@@ -6,7 +6,8 @@
 It compiles `iters` training iterations in one jitted scan (the program
 benchmarks/train_throughput.py times: collection and every update the schedule owes, no
 evaluation; from a fresh state, or with `--run` from a run folder's last checkpoint, its
-trainer and one seed's state: a walking ant and a full buffer), calls it twice, times a third call and traces a fourth with jax.profiler. Every
+trainer and one seed's state: a walking ant and a full buffer), calls it once, times a second
+call and traces a third with jax.profiler (its trace-viewer file, `*.trace.json.gz`). Every
 XLA:CPU thunk in the trace names its HLO instruction; the compiled module's metadata gives that
 instruction's op_name, whose named scopes (set in hirl_jax/train.py; `SCOPES` below) name the
 part: `physics`, `act`, `subgoal`, `reset`, `store`, and under `lo` / `hi` the updates'
@@ -18,8 +19,8 @@ and share, then the thunks' sum against the traced call's wall time (the two cor
 thunks at once, so the sum can exceed it) and the untraced call's time, the peer that shows the
 tracer's own cost. That cost falls mostly on parts made of many small thunks (the physics'
 solver loops: see the thunks/iter column), so read their ms as upper bounds and time them
-alone (benchmarks/env_throughput.py). `--top N` also lists the N costliest HLO instructions. Keep `iters` small:
-the trace keeps at most about a million events.
+alone (benchmarks/env_throughput.py). `--top N` also lists the N costliest HLO instructions.
+Keep `iters` small: the trace keeps at most about a million events.
 """
 
 from __future__ import annotations
@@ -132,9 +133,9 @@ def parts(times: dict, module: str, names: dict) -> dict:
 
 
 def read_trace(log_dir: str) -> list:
-  path = glob.glob(os.path.join(log_dir, "**", "*.trace.json.gz"), recursive=True)
-  path = path or glob.glob(os.path.join(log_dir, "**", "*.json.gz"), recursive=True)
-  data = json.load(gzip.open(path[0]))
+  """The trace events jax.profiler.stop_trace wrote under `log_dir` (trace-viewer JSON)."""
+  path, = glob.glob(os.path.join(log_dir, "**", "*.trace.json.gz"), recursive=True)
+  data = json.load(gzip.open(path))
   return data["traceEvents"] if isinstance(data, dict) else data
 
 
@@ -159,7 +160,7 @@ def main():
     first = int(st.steps) // tr.cfg.steps_per_iter
     what = f"checkpoint {pol.checkpoint} of {a.run}, seed {a.seed}"
   else:
-    env, tr, hyper = build(a.task, a.algo, a.set)
+    _, tr, hyper = build(a.task, a.algo, a.set)
     st = jax.jit(vmap_seeds(tr.init))(jax.random.split(jax.random.PRNGKey(0), 1), hyper)
     step, first = vmap_seeds(tr.iteration), 0
     what = f"{a.task} {a.algo} {' '.join(a.set)}, fresh state"
@@ -169,7 +170,7 @@ def main():
   module, names = op_names(f.as_text())
   wall, st = timed(f, st, reps=1, donated=True)
   with tempfile.TemporaryDirectory() as d:
-    jax.profiler.start_trace(d, create_perfetto_trace=True)
+    jax.profiler.start_trace(d)
     t = time.perf_counter()
     st = jax.block_until_ready(f(st))
     traced = time.perf_counter() - t
