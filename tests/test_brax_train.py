@@ -71,8 +71,8 @@ TRAIN = """
 
 # Each trainer once: SAC on Ant Maze (the MJX ant through the adapter, brax's wrappers and its
 # replay), PPO on the point maze. The adapter and wrappers (envs/brax_bridge.py) are one code path
-# for every task, so PPO on the ant as well cost ~115 s of CI (docs/ci-profile.md, session 24)
-# and exercised nothing the two cases miss.
+# for every task, so PPO on the ant as well (~115 s alone, docs/ci-profile.md, session 24)
+# exercised nothing the two cases miss.
 @pytest.mark.parametrize("task,algos", [("antmaze", "sac"), ("pointmaze", "ppo")])
 def test_brax_trainers_run_on_the_adapted_task(task, algos):
   """A tiny budget of each trainer (256 env steps, 20-step episodes): brax's training loop,
