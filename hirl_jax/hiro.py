@@ -68,7 +68,7 @@ def goal_sequence(g0: jax.Array, states: jax.Array, dims) -> jax.Array:
 
 def correction_candidates(key: jax.Array, g_orig: jax.Array, s_first: jax.Array,
                           s_last: jax.Array, dims, limits, n_random: int = 8) -> jax.Array:
-  """HIRO's 10 candidates: the original goal, s_{t+c} - s_t, and n_random draws from
+  """HIRO's 10 candidates (n_random = 8): the original goal, s_{t+c} - s_t, and n_random draws from
   N(s_{t+c} - s_t, (0.5 limits)^2); all clipped to the goal limits. -> (B, 2 + n_random, G)."""
   lim = jnp.asarray(limits)
   diff = s_last[..., dims] - s_first[..., dims]
@@ -119,14 +119,16 @@ def correction_scores(candidates: jax.Array, states: jax.Array, actions: jax.Arr
 
 
 def off_policy_correction(key: jax.Array, g_orig: jax.Array, states: jax.Array,
-                          actions: jax.Array, low_policy, dims, limits) -> jax.Array:
+                          actions: jax.Array, low_policy, dims, limits,
+                          n_random: int = 8) -> jax.Array:
   """Relabels a batch of high-level actions (SPEC §2): the candidate goal that best explains the
   stored low-level actions under the current low-level policy (a callable on low-level inputs,
   or a `FirstLayerSplit`: see `correction_scores`).
 
   states: (B, c + 1, obs) = s_t..s_{t+c}; actions: (B, c, A); g_orig: (B, G) -> (B, G).
+  n_random: the random candidates besides g_orig and s_{t+c} - s_t (SPEC: 8).
   """
-  cands = correction_candidates(key, g_orig, states[:, 0], states[:, -1], dims, limits)
+  cands = correction_candidates(key, g_orig, states[:, 0], states[:, -1], dims, limits, n_random)
   scores = correction_scores(cands, states[:, :-1], actions, low_policy, dims)
   best = jnp.argmax(scores, axis=-1)
   return jnp.take_along_axis(cands, best[:, None, None], axis=1)[:, 0]

@@ -67,6 +67,8 @@ class TrainConfig:
   policy_delay: int = 2  # critic steps per actor step, at both levels
   segments_per_iter: int = 2  # so that one iteration owes whole high-level actor steps
   relabel: bool = True  # HIRO's off-policy correction (False for the *_norelabel ablations)
+  correction_random: int = 8  # the correction's random candidates (SPEC §2: 8, plus the stored
+  # goal and s_{t+c} - s_t); its cost is linear in them (schedules.md, "fewer candidates")
   # HiRL (SPEC §3; the paper gives no values: docs/hirl-defaults.md)
   t_init: int = 200_000  # env steps of plain HIRO before the first student
   t_student: int = 100_000  # env steps per student phase
@@ -350,7 +352,7 @@ class Trainer:
                 else (lambda x: self.lo_nets.act(st.lo.actor, x)))
       with jax.named_scope("correction"):
         g = hiro.off_policy_correction(key, g, rows["states"], rows["actions"], policy,
-                                       self.dims, self.limits)
+                                       self.dims, self.limits, self.cfg.correction_random)
     tg = rows["tg"]
     return Batch(obs=jnp.concatenate([rows["states"][:, 0], tg], -1), action=g, reward=rows["r"],
                  next_obs=jnp.concatenate([rows["states"][:, -1], tg], -1), discount=rows["d"])
@@ -721,8 +723,9 @@ def _validate(env, cfg: TrainConfig) -> None:
             "buffer_size", "policy_delay", "segments_per_iter"):
     if getattr(cfg, k) <= 0:
       bad(k, getattr(cfg, k), "must be > 0")
-  if cfg.warmup_steps < 0:
-    bad("warmup_steps", cfg.warmup_steps, "must be >= 0")
+  for k in ("warmup_steps", "correction_random"):
+    if getattr(cfg, k) < 0:
+      bad(k, getattr(cfg, k), "must be >= 0")
   if not cfg.update_ratio > 0:
     bad("update_ratio", cfg.update_ratio, "must be > 0")
   s = cfg.steps_per_iter

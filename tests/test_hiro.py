@@ -98,6 +98,26 @@ def test_candidates_clipped_and_spread():
   assert 9.0 - np.percentile(draws, 15.87) == pytest.approx(5.0, rel=0.05)
 
 
+def test_fewer_random_candidates_keep_the_two_fixed_ones():
+  """n_random sets the random draws only: the stored goal and s_{t+c} - s_t stay candidates 0
+  and 1, and with no draws the correction still picks s_{t+c} - s_t when it explains the actions."""
+  states = _trajectory(jax.random.PRNGKey(3))
+  pi = _policy(jnp.eye(2))
+  reached = states[:, -1, :2] - states[:, 0, :2]
+  actions = pi(hiro.low_level_input(states[:, :-1],
+                                    hiro.goal_sequence(reached, states[:, :-1], DIMS)))
+  stale = jnp.full((4, 2), 9.0)
+  for n in (0, 3):
+    c = hiro.correction_candidates(jax.random.PRNGKey(4), stale, states[:, 0], states[:, -1],
+                                   DIMS, LIM, n)
+    assert c.shape == (4, 2 + n, 2)
+    np.testing.assert_array_equal(c[:, 0], 9.0)
+    np.testing.assert_allclose(c[:, 1], jnp.clip(reached, -LIM, LIM))
+  got = hiro.off_policy_correction(jax.random.PRNGKey(4), stale, states, actions, pi, DIMS, LIM,
+                                   n_random=0)
+  np.testing.assert_allclose(got, jnp.clip(reached, -LIM, LIM), rtol=1e-6)
+
+
 def test_correction_uses_one_batched_policy_call():
   calls = []
   def pi(x):

@@ -183,6 +183,13 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   built = _tiny("hiro", total_steps=800, shared_first_layer=False)
   b_built = built.high_batch(st, rows, jax.random.PRNGKey(6))
   np.testing.assert_allclose(np.asarray(b_built.action), np.asarray(want), rtol=1e-6, atol=1e-6)
+  # train.correction_random sets the candidates the trainer's correction draws (SPEC: 8)
+  few = _tiny("hiro", total_steps=800, correction_random=2)
+  want_few = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"], rows["states"],
+                                        rows["actions"], policy, on.dims, on.limits, 2)
+  assert not np.allclose(np.asarray(want_few), np.asarray(want))
+  np.testing.assert_allclose(np.asarray(few.high_batch(st, rows, jax.random.PRNGKey(6)).action),
+                             np.asarray(want_few), rtol=1e-6, atol=1e-6)
   # the high-level transition: s_t and s_{t+c} with the task goal, reward 0.1 x sum of rewards
   np.testing.assert_array_equal(np.asarray(b_on.obs[:, :5]), np.asarray(rows["states"][:, 0]))
   np.testing.assert_array_equal(np.asarray(b_on.next_obs[:, :5]),
