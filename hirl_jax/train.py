@@ -68,7 +68,7 @@ class TrainConfig:
   segments_per_iter: int = 2  # so that one iteration owes whole high-level actor steps
   relabel: bool = True  # HIRO's off-policy correction (False for the *_norelabel ablations)
   correction_random: int = 8  # the correction's random candidates (SPEC §2: 8, plus the stored
-  # goal and s_{t+c} - s_t); its cost is linear in them (schedules.md, "fewer candidates")
+  # goal and s_{t+c} - s_t); fewer are cheaper (docs/schedules.md, "Fewer correction candidates")
   # HiRL (SPEC §3; the paper gives no values: docs/hirl-defaults.md)
   t_init: int = 200_000  # env steps of plain HIRO before the first student
   t_student: int = 100_000  # env steps per student phase

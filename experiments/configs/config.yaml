@@ -47,7 +47,8 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   policy_delay: 2
   segments_per_iter: 2
   relabel: true
-  correction_random: 8  # the correction's random candidates (SPEC: 8); cost linear in 2 + this
+  correction_random: 8  # the correction's random candidates besides the stored goal and
+                        # s_{t+c} - s_t (SPEC: 8); fewer are cheaper (docs/schedules.md)
   fused_critics: false  # twin critics as one stacked network: same maths (benchmarks/critic_layout.py)
   shared_first_layer: true  # the correction's first layer from per-step and per-candidate parts:
                            # same maths up to rounding (benchmarks/update_parts.py)
