@@ -69,6 +69,9 @@ class TrainConfig:
   relabel: bool = True  # HIRO's off-policy correction (False for the *_norelabel ablations)
   correction_random: int = 8  # the correction's random candidates (SPEC §2: 8, plus the stored
   # goal and s_{t+c} - s_t); fewer are cheaper (docs/schedules.md, "Fewer correction candidates")
+  correction_fraction: float = 1.0  # the share of each high-level batch the correction relabels
+  # (SPEC §2: all of it); the other rows keep their stored goals. Less is cheaper: it sets how
+  # much relabeling each update gets (docs/schedules.md, "Relabeling part of each batch")
   # HiRL (SPEC §3; the paper gives no values: docs/hirl-defaults.md)
   t_init: int = 200_000  # env steps of plain HIRO before the first student
   t_student: int = 100_000  # env steps per student phase
@@ -350,9 +353,13 @@ class Trainer:
     if self.cfg.relabel:
       policy = (self.lo_nets.act_split(st.lo.actor) if self.cfg.shared_first_layer
                 else (lambda x: self.lo_nets.act(st.lo.actor, x)))
+      # rows are uniform draws, so the first n are a uniform subset of them
+      n = corrected_rows(self.cfg.correction_fraction, g.shape[0])
       with jax.named_scope("correction"):
-        g = hiro.off_policy_correction(key, g, rows["states"], rows["actions"], policy,
-                                       self.dims, self.limits, self.cfg.correction_random)
+        fixed = hiro.off_policy_correction(key, g[:n], rows["states"][:n], rows["actions"][:n],
+                                           policy, self.dims, self.limits,
+                                           self.cfg.correction_random)
+      g = fixed if n == g.shape[0] else jnp.concatenate([fixed, g[n:]], 0)
     tg = rows["tg"]
     return Batch(obs=jnp.concatenate([rows["states"][:, 0], tg], -1), action=g, reward=rows["r"],
                  next_obs=jnp.concatenate([rows["states"][:, -1], tg], -1), discount=rows["d"])
@@ -702,6 +709,11 @@ def stack_hypers(hypers: list[Hyper]) -> Hyper:
   return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x, jnp.float32) for x in xs]), *hypers)
 
 
+def corrected_rows(fraction: float, batch: int) -> int:
+  """How many of a `batch`-row high-level batch `correction_fraction` relabels (at least 1)."""
+  return min(batch, max(1, round(fraction * batch)))
+
+
 def make_train(env, config: TrainConfig = TrainConfig()) -> Trainer:
   """A `Trainer` for `env` (an `envs.make` environment or anything with its interface)."""
   return Trainer(env, config)
@@ -728,6 +740,8 @@ def _validate(env, cfg: TrainConfig) -> None:
       bad(k, getattr(cfg, k), "must be >= 0")
   if not cfg.update_ratio > 0:
     bad("update_ratio", cfg.update_ratio, "must be > 0")
+  if not 0 < cfg.correction_fraction <= 1:
+    bad("correction_fraction", cfg.correction_fraction, "must be in (0, 1]")
   s = cfg.steps_per_iter
   if cfg.eval_every % s:
     bad("eval_every", cfg.eval_every,

@@ -358,6 +358,8 @@ def test_tune_malloc_is_applied_unless_false(monkeypatch):
     (["train.relabel=3"], ["train.relabel", "true or false"]),
     (["train.goal_space=xyz"], ["goal_space", "xyz"]),
     (["train.correction_random=-1"], ["correction_random", "-1", ">= 0"]),
+    (["train.correction_fraction=0"], ["correction_fraction", "0", "(0, 1]"]),
+    (["train.correction_fraction=1.5"], ["correction_fraction", "1.5", "(0, 1]"]),
     (["seeds=100000", "train.buffer_size=200000"], ["estimated memory", "GB available"]),
     (["resume=true"], ["resume", "no run"]), (["schedule=nope"], ["schedule", "nope", "fast"]),
     (["schedule=fast", "eval_every=1020"], ["eval_every", "1020", "40"]),

@@ -190,6 +190,16 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   assert not np.allclose(np.asarray(want_few), np.asarray(want))
   np.testing.assert_allclose(np.asarray(few.high_batch(st, rows, jax.random.PRNGKey(6)).action),
                              np.asarray(want_few), rtol=1e-6, atol=1e-6)
+  # train.correction_fraction relabels the first share of the (uniformly drawn) rows only; the
+  # rest keep their stored goals (SPEC: all rows)
+  half = _tiny("hiro", total_steps=800, correction_fraction=0.5)
+  got_half = np.asarray(half.high_batch(st, rows, jax.random.PRNGKey(6)).action)
+  want_half = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"][:32],
+                                         rows["states"][:32], rows["actions"][:32], policy,
+                                         on.dims, on.limits)
+  np.testing.assert_allclose(got_half[:32], np.asarray(want_half), rtol=1e-6, atol=1e-6)
+  assert not np.allclose(got_half[:32], np.asarray(rows["g"][:32]))
+  np.testing.assert_array_equal(got_half[32:], np.asarray(rows["g"][32:]))
   # the high-level transition: s_t and s_{t+c} with the task goal, reward 0.1 x sum of rewards
   np.testing.assert_array_equal(np.asarray(b_on.obs[:, :5]), np.asarray(rows["states"][:, 0]))
   np.testing.assert_array_equal(np.asarray(b_on.next_obs[:, :5]),
