@@ -5,7 +5,7 @@ only_seed: null
 steps: 1000000
 eval_every: 50000
 eval_episodes: 20
-out: /work/runs/s25/fast-correction-random-4-seed1
+out: /work/runs/s26/cr4-seed1
 checkpoint_every: 1
 keep_checkpoints: 2
 compile: optimized
