@@ -391,9 +391,10 @@ def test_schedules_compose_and_build_without_compiling():
     _, trainer, _, _ = run.build(run.compose([f"env={env}", "schedule=fast"]))
     cfg = trainer.cfg
     assert (cfg.goal_space, cfg.num_envs, cfg.segments_per_iter, cfg.update_ratio,
-            cfg.hidden_lo, cfg.hidden_hi) == ("xy", 4, 1, 1.0, (128, 128), (128, 128))
+            cfg.hidden_lo, cfg.hidden_hi, cfg.correction_random) == (
+                "xy", 4, 1, 1.0, (128, 128), (128, 128), 4)
     assert set(changed) <= {"goal_space", "num_envs", "segments_per_iter", "update_ratio",
-                            "hidden_lo", "hidden_hi"}
+                            "hidden_lo", "hidden_hi", "correction_random"}
     # the paper's updates per env step, at both levels
     assert trainer.n_lo_updates == cfg.steps_per_iter
     assert trainer.n_hi_updates == cfg.steps_per_iter / cfg.c
