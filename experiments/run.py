@@ -20,8 +20,9 @@ stopped run keeps what it had:
   DIR/best_final.png        best and final success per seed
   DIR/checkpoints/          orbax checkpoints every `checkpoint_every` evaluations
 
-`resume=true` continues a stopped run from its last checkpoint (the config must match). A
-fresh run refuses an `out` that already holds one, so nothing written is ever overwritten.
+`resume=true` continues a stopped run from its last checkpoint (the config must match, but for
+`steps`: a larger `steps` extends a finished or stopped run, as if it had been asked for from
+the start). A fresh run refuses an `out` that already holds one, so nothing written is ever overwritten.
 
 `workers=N` (N > 1) runs the seeds in N processes instead, one seed per process, each pinned to
 its own CPU core: seed i is an ordinary 1-seed run (`only_seed=i`, the same stream as in the
@@ -280,12 +281,19 @@ def _config_text(cfg, for_comparing: bool = False) -> str:
   return OmegaConf.to_yaml(c)
 
 
+EXTENDABLE = ("steps",)  # resume=true may change the budget: it sets how many blocks run,
+# not what any block computes
+
+
 def _same_config(path: str, cfg) -> bool:
+  """Whether cfg may resume the run whose config.yaml is at path: the same config but for
+  NOT_COMPARED and EXTENDABLE."""
   from omegaconf import OmegaConf
-  old = OmegaConf.load(path)
-  for k in NOT_COMPARED:
+  old, new = OmegaConf.load(path), OmegaConf.create(_config_text(cfg, for_comparing=True))
+  for k in NOT_COMPARED + EXTENDABLE:
     old.pop(k, None)
-  return OmegaConf.to_yaml(old) == _config_text(cfg, for_comparing=True)
+    new.pop(k, None)
+  return OmegaConf.to_yaml(old) == OmegaConf.to_yaml(new)
 
 
 def prepare_out(cfg) -> str:
@@ -299,8 +307,17 @@ def prepare_out(cfg) -> str:
     if not _same_config(cfg_path, cfg):
       raise UsageError(f"resume=true: out={out} was made with a different config; "
                          f"resume with the same overrides, or pick another out")
-    if cfg.workers == 1 and latest_checkpoint(ckpt) is None:  # workers: each seed's own
-      raise UsageError(f"resume=true: {ckpt} holds no complete checkpoint")
+    if cfg.workers == 1:  # workers: each seed's process checks its own
+      done = latest_checkpoint(ckpt)
+      if done is None:
+        raise UsageError(f"resume=true: {ckpt} holds no complete checkpoint")
+      if done * cfg.eval_every > cfg.steps:
+        raise UsageError(f"resume=true: steps={cfg.steps} is below the {done * cfg.eval_every} "
+                         f"env steps per seed that {ckpt} holds; pass steps >= that")
+    from omegaconf import OmegaConf
+    if OmegaConf.load(cfg_path).steps != cfg.steps:  # a new budget: config.yaml says what ran
+      with open(cfg_path, "w") as f:
+        f.write(_config_text(cfg))
     return out
   if (os.path.exists(os.path.join(out, "metrics.csv")) or os.path.exists(ckpt)
       or os.path.exists(seed_dir(out, 0))):

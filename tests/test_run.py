@@ -320,6 +320,31 @@ def test_a_run_resumes_with_either_compile(tiny_run):
   assert not run._same_config(tiny_run / "config.yaml", run.compose(other + ["compile=quick"]))
 
 
+def test_resume_with_a_larger_budget_extends_the_run(tiny_run, tmp_path, capsys):
+  """A finished 1-block run resumed with steps=1600 ends with the 2-block tiny run's metrics
+  and summary (but for the clock) and writes the new budget into its config.yaml; a budget
+  below its checkpoint is refused, naming both."""
+  from omegaconf import OmegaConf
+  out = tmp_path / "short"
+  short = [a.replace("steps=1600", "steps=800") for a in TINY] + ["algo=hiro", f"out={out}"]
+  assert run.main(short) == 0
+  assert run.latest_checkpoint(str(out / "checkpoints")) == 1
+  assert OmegaConf.load(out / "config.yaml").steps == 800
+  assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true"]) == 0
+  assert _without_seconds(out / "metrics.csv") == _without_seconds(tiny_run / "metrics.csv")
+  drop_clock = lambda s: {k: v for k, v in s.items() if k != "first_success"}
+  new, ref = (json.loads((d / "summary.json").read_text()) for d in (out, tiny_run))
+  assert drop_clock(new) == drop_clock(ref)
+  assert ({g: f["steps"] for g, f in new["first_success"].items()}
+          == {g: f["steps"] for g, f in ref["first_success"].items()})
+  assert OmegaConf.load(out / "config.yaml").steps == 1600
+  assert run._same_config(out / "config.yaml", run.compose(TINY + ["algo=hiro"]))
+  capsys.readouterr()
+  assert run.main(short + ["resume=true"]) == 2
+  err = capsys.readouterr().err
+  assert "steps=800" in err and "1600" in err
+
+
 def test_compile_picks_the_training_programs_compiler_options(monkeypatch):
   """compile=quick jits the seed-vmapped init and block with QUICK_COMPILE, compile=optimized
   with XLA's defaults; neither key compiles anything here."""
