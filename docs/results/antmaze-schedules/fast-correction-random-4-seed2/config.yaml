@@ -2,10 +2,10 @@ seeds: 1
 seed: 2
 workers: 1
 only_seed: null
-steps: 1000000
+steps: 1500000
 eval_every: 50000
 eval_episodes: 20
-out: /work/runs/s26/cr4-seed2
+out: /work/runs/s27/cr4-seed2
 checkpoint_every: 1
 keep_checkpoints: 2
 compile: optimized
@@ -30,6 +30,7 @@ train:
   segments_per_iter: 1
   relabel: true
   correction_random: 4
+  correction_fraction: 1.0
   fused_critics: false
   shared_first_layer: true
   t_init: 200000
