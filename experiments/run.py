@@ -267,33 +267,30 @@ def seed_keys(cfg):
 
 NOT_COMPARED = ("out", "compile", "tune_malloc")  # a run may resume elsewhere, or compiled or
 # allocated otherwise: none of these changes the maths
+EXTENDABLE = ("steps",)  # resume=true may change the budget: it sets how many blocks run,
+# not what any block computes
 
 
 def _config_text(cfg, for_comparing: bool = False) -> str:
-  """The config as written to config.yaml (without `resume`; without NOT_COMPARED for
-  comparing)."""
+  """The config as written to config.yaml (without `resume`; without NOT_COMPARED and
+  EXTENDABLE for comparing)."""
   from omegaconf import OmegaConf
   c = OmegaConf.to_container(cfg)
   c.pop("resume", None)
   if for_comparing:
-    for k in NOT_COMPARED:
+    for k in NOT_COMPARED + EXTENDABLE:
       c.pop(k, None)
   return OmegaConf.to_yaml(c)
-
-
-EXTENDABLE = ("steps",)  # resume=true may change the budget: it sets how many blocks run,
-# not what any block computes
 
 
 def _same_config(path: str, cfg) -> bool:
   """Whether cfg may resume the run whose config.yaml is at path: the same config but for
   NOT_COMPARED and EXTENDABLE."""
   from omegaconf import OmegaConf
-  old, new = OmegaConf.load(path), OmegaConf.create(_config_text(cfg, for_comparing=True))
+  old = OmegaConf.load(path)
   for k in NOT_COMPARED + EXTENDABLE:
     old.pop(k, None)
-    new.pop(k, None)
-  return OmegaConf.to_yaml(old) == OmegaConf.to_yaml(new)
+  return OmegaConf.to_yaml(old) == _config_text(cfg, for_comparing=True)
 
 
 def prepare_out(cfg) -> str:
