@@ -22,7 +22,8 @@ stopped run keeps what it had:
 
 `resume=true` continues a stopped run from its last checkpoint (the config must match, but for
 `steps`: a larger `steps` extends a finished or stopped run, as if it had been asked for from
-the start). A fresh run refuses an `out` that already holds one, so nothing written is ever overwritten.
+the start; for hirl and its ablations only as long as the number of student phases, which sets
+each merge's beta, stays the same). A fresh run refuses an `out` that already holds one, so nothing written is ever overwritten.
 
 `workers=N` (N > 1) runs the seeds in N processes instead, one seed per process, each pinned to
 its own CPU core: seed i is an ordinary 1-seed run (`only_seed=i`, the same stream as in the
@@ -268,7 +269,8 @@ def seed_keys(cfg):
 NOT_COMPARED = ("out", "compile", "tune_malloc")  # a run may resume elsewhere, or compiled or
 # allocated otherwise: none of these changes the maths
 EXTENDABLE = ("steps",)  # resume=true may change the budget: it sets how many blocks run,
-# not what any block computes
+# not what any block computes (for a student algorithm, only while its phases stay as many:
+# _check_extension)
 
 
 def _config_text(cfg, for_comparing: bool = False) -> str:
@@ -293,8 +295,30 @@ def _same_config(path: str, cfg) -> bool:
   return OmegaConf.to_yaml(old) == _config_text(cfg, for_comparing=True)
 
 
-def prepare_out(cfg) -> str:
-  """The results folder, checked before anything is compiled (UsageError if unusable)."""
+def _check_extension(cfg, tc, old_steps: int) -> None:
+  """A run with a student (hirl, hirl_norelabel, hirl_noex) may change `steps` on resume only
+  where the number of its phases stays the same: that number, and with it each merge's beta
+  and where the last phase ends, follows from the budget (TrainConfig.n_phases), so more phases
+  would change what the finished blocks ought to have computed."""
+  if not tc.student:
+    return
+  import dataclasses
+  was = dataclasses.replace(tc, total_steps=-(-old_steps // cfg.eval_every) * cfg.eval_every)
+  if was.n_phases == tc.n_phases:
+    return
+  n, e = was.n_phases, cfg.eval_every
+  low, top = tc.t_init + n * tc.t_student, (tc.t_init + (n + 1) * tc.t_student - 1) // e * e
+  raise UsageError(
+      f"resume=true: steps={cfg.steps}: algo={cfg.algo} would run {tc.n_phases} student "
+      f"phases, not the {was.n_phases} that steps={old_steps} planned (train.t_init="
+      f"{tc.t_init}, train.t_student={tc.t_student}), and each merge's beta follows that "
+      f"count; allowed: steps from {low} to {top}, which keep {n} phases, or a fresh run "
+      f"with the new steps")
+
+
+def prepare_out(cfg, tc=None) -> str:
+  """The results folder, checked before anything is compiled (UsageError if unusable); tc, the
+  run's TrainConfig, decides whether resume=true may change `steps` (_check_extension)."""
   out = cfg.out or os.path.join("runs", f"{cfg.env}-{cfg.algo}")
   cfg_path = os.path.join(out, "config.yaml")
   ckpt = os.path.join(out, "checkpoints")
@@ -304,6 +328,10 @@ def prepare_out(cfg) -> str:
     if not _same_config(cfg_path, cfg):
       raise UsageError(f"resume=true: out={out} was made with a different config; "
                          f"resume with the same overrides, or pick another out")
+    from omegaconf import OmegaConf
+    old_steps = OmegaConf.load(cfg_path).steps
+    if tc is not None and old_steps != cfg.steps:
+      _check_extension(cfg, tc, old_steps)
     if cfg.workers == 1:  # workers: each seed's process checks its own
       done = latest_checkpoint(ckpt)
       if done is None:
@@ -311,8 +339,7 @@ def prepare_out(cfg) -> str:
       if done * cfg.eval_every > cfg.steps:
         raise UsageError(f"resume=true: steps={cfg.steps} is below the {done * cfg.eval_every} "
                          f"env steps per seed that {ckpt} holds; pass steps >= that")
-    from omegaconf import OmegaConf
-    if OmegaConf.load(cfg_path).steps != cfg.steps:  # a new budget: config.yaml says what ran
+    if old_steps != cfg.steps:  # a new budget: config.yaml says what ran
       with open(cfg_path, "w") as f:
         f.write(_config_text(cfg))
     return out
@@ -552,7 +579,7 @@ def main(argv: list[str]) -> int:
       blocks = build_brax(cfg, argv)
       return main_brax(cfg, blocks, prepare_out(cfg), t_start)
     env, trainer, hyper, blocks = build(cfg)
-    out = prepare_out(cfg)
+    out = prepare_out(cfg, trainer.cfg)
   except UsageError as e:
     print(f"run.py: {e}", file=sys.stderr)
     return 2

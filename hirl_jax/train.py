@@ -94,6 +94,13 @@ class TrainConfig:
     return self.algo in STUDENT_ALGOS
 
   @property
+  def n_phases(self) -> int:
+    """Student phases that fit the run: phase k runs from t_init + k t_student to
+    t_init + (k + 1) t_student, and a phase that cannot finish by total_steps is not started.
+    It depends on total_steps, and so does each merge's beta (Trainer.merge_beta)."""
+    return max((self.total_steps - self.t_init) // self.t_student, 0)
+
+  @property
   def steps_per_iter(self) -> int:
     return self.segments_per_iter * self.c * self.num_envs
 
@@ -512,10 +519,8 @@ class Trainer:
 
   @property
   def n_phases(self) -> int:
-    """Student phases that fit the run: phase k runs from t_init + k t_student to
-    t_init + (k + 1) t_student, and a phase that cannot finish by total_steps is not started."""
-    cfg = self.cfg
-    return max((cfg.total_steps - cfg.t_init) // cfg.t_student, 0)
+    """TrainConfig.n_phases: the student phases that fit the run."""
+    return self.cfg.n_phases
 
   @property
   def merge_steps(self) -> tuple[int, ...]:

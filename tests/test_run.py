@@ -845,3 +845,32 @@ def test_killing_a_workers_run_stops_its_seed_processes(tmp_path):
       time.sleep(0.1)
     else:
       pytest.fail(f"seed process {pid} outlived its parent")
+
+
+
+def test_resume_refuses_a_budget_that_changes_hirls_phases(tmp_path, capsys):
+  """HiRL's phase count, and so each merge's beta, follows from the budget: resume=true refuses a
+  `steps` with another count, naming both counts and the steps allowed, before any checkpoint is
+  read; one with the same count passes that check (and then wants a checkpoint), as does any
+  `steps` for HIRO."""
+  out = tmp_path / "run"
+  out.mkdir()
+
+  def args(algo, steps):  # phases: (budget - 400) // 800, one at 1200-1600, two at 2000
+    return ([a.replace("steps=1600", f"steps={steps}").replace("eval_every=800", "eval_every=400")
+             for a in TINY]
+            + [f"algo={algo}", "train.t_init=400", "train.t_student=800", f"out={out}"])
+
+  (out / "config.yaml").write_text(run._config_text(run.compose(args("hirl", 1200))))
+  capsys.readouterr()
+  assert run.main(args("hirl", 2000) + ["resume=true"]) == 2
+  err = capsys.readouterr().err
+  for words in ("steps=2000", "2 student phases", "the 1 that steps=1200", "1200 to 1600"):
+    assert words in err, (words, err)
+  assert run.main(args("hirl", 1600) + ["resume=true"]) == 2
+  err = capsys.readouterr().err
+  assert "phases" not in err and "no complete checkpoint" in err, err
+  (out / "config.yaml").write_text(run._config_text(run.compose(args("hiro", 1200))))
+  assert run.main(args("hiro", 2000) + ["resume=true"]) == 2
+  err = capsys.readouterr().err
+  assert "phases" not in err and "no complete checkpoint" in err, err
