@@ -2,10 +2,10 @@ seeds: 1
 seed: 0
 workers: 1
 only_seed: null
-steps: 1500000
+steps: 2500000
 eval_every: 50000
 eval_episodes: 20
-out: /work/runs/s27/cr4-seed0
+out: /work/runs/s28/cr4-seed0
 checkpoint_every: 1
 keep_checkpoints: 2
 compile: optimized
