@@ -1,6 +1,7 @@
 """Overlays runs (e.g. hirl vs hiro vs hac vs td3) on one figure and prints one table.
 
     python experiments/compare.py OUT1 OUT2 ... [--out compare] [--at-step N] [--paired]
+        [--tail K]
 
 Each OUT is a folder run.py wrote. Writes <out>/learning_curves.png and <out>/best_final.png
 and prints final and best success (mean, IQM, 95 % CI across seeds) per run and eval goal, and
@@ -13,6 +14,11 @@ CI and the Mann-Whitney U test's p-value across seeds, and the time to success c
 rank test (`results.time_to_success_difference`: seeds that never reached 0.8 rank last, both
 runs censored at the shorter one's last evaluation) and by Fisher's exact test on the counts
 of seeds that got there.
+
+`--tail K` also prints, per run and eval goal, the mean success over each seed's last K
+evaluations (`results.tail_success`; with `--at-step`, the last K up to it): how well a goal is
+held at the end, where final success is one reading and best success a lucky one. With two or
+more runs it compares each with the first as above (IQM difference, bootstrap CI, Mann-Whitney p).
 
 `--paired`, for runs whose seed i started from the same PRNG key (the same root `seed` and
 `seeds`, or pools of such runs in the same order; `results.seed_streams`), also reads seed i of
@@ -65,6 +71,28 @@ def time_to_success(summary, goal) -> tuple[int, str, str]:
           f"{med(secs) / 60:.1f}" if secs else "-")
 
 
+def _print_tails(labels, summaries, tails, k, w) -> None:
+  """--tail K: each run's mean success over its seeds' last K evaluations, and each other run
+  against the first."""
+  print(f"\nheld: each seed's mean success over its last {k} evaluations")
+  print(f"{'run':{w}s} {'goal':8s} {'up to':>8s} {'mean':>5s} {'IQM':>5s}  per seed")
+  for label, s, t in zip(labels, summaries, tails):
+    for g, v in t.items():
+      st = results.seed_stats(v)
+      print(f"{label:{w}s} {g:8s} {s['step']:8d} {st['mean']:5.2f} {st['iqm']:5.2f}  "
+            + " ".join(f"{x:.2f}" for x in v))
+  if len(labels) > 1:
+    print(f"against {labels[0]} (its IQM of the held means minus each run's; bootstrap 95 % CI; "
+          "Mann-Whitney U p across seeds):")
+    print(f"{'run':{w}s} {'goal':8s} {'held diff':>9s} {'95% CI':>13s} {'p':>6s}")
+    for label, t in zip(labels[1:], tails[1:]):
+      for g, v in t.items():
+        if g in tails[0]:
+          d = results.iqm_difference(tails[0][g], v)
+          print(f"{label:{w}s} {g:8s} {d['diff']:+9.2f} {d['ci95'][0]:+6.2f}/{d['ci95'][1]:+5.2f} "
+                f"{d['p']:6.3f}")
+
+
 def main(argv):
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("runs", nargs="+")
@@ -75,7 +103,13 @@ def main(argv):
   p.add_argument("--paired", action="store_true",
                  help="also compare seed i of each run with seed i of the first (runs whose "
                       "seeds share their PRNG keys)")
+  p.add_argument("--tail", type=int, default=None, metavar="K",
+                 help="also print each seed's mean success over its last K evaluations")
   a = p.parse_args(argv)
+  if a.tail is not None and a.tail < 1:
+    print(f"compare.py: --tail {a.tail}: must be a positive number of evaluations",
+          file=sys.stderr)
+    return 2
   for r in a.runs:
     for f in ("config.yaml", "metrics.csv", "summary.json"):
       if not os.path.exists(os.path.join(r, f)):
@@ -110,6 +144,14 @@ def main(argv):
         return 2
       goals = list(summaries[i]["final_success"])
       summaries[i] = results.summarize(rows[i], goals, summaries[i]["seeds"])
+  tails = None
+  if a.tail is not None:
+    try:
+      tails = [{g: results.tail_success(rs, g, a.tail) for g in s["final_success"]}
+               for rs, s in zip(rows, summaries)]
+    except ValueError as e:
+      print(f"compare.py: {e}", file=sys.stderr)
+      return 2
   os.makedirs(a.out, exist_ok=True)
   results.plot_learning_curves(list(zip(labels, rows)), os.path.join(a.out, "learning_curves.png"))
   results.plot_best_final(list(zip(labels, summaries)), os.path.join(a.out, "best_final.png"))
@@ -131,6 +173,8 @@ def main(argv):
   if len(set(clocks)) > 1 or None in clocks:
     print("min to: these runs' clocks differ or are unknown, so their minutes do not compare; "
           "steps to does")
+  if tails is not None:
+    _print_tails(labels, summaries, tails, a.tail, w)
   if len(a.runs) > 1:
     print(f"\nagainst {labels[0]} ({labels[0]}'s IQM minus each run's, so > 0 where {labels[0]} "
           "is ahead; bootstrap 95 % CI; Mann-Whitney U p across seeds):")

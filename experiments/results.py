@@ -229,6 +229,16 @@ def summarize(rows, goal_names, seeds) -> dict:
           "step": last_step, "seeds": seeds}
 
 
+def tail_success(rows, goal, k: int) -> list[float]:
+  """Each seed's mean success over its last k evaluations on one eval goal (over seeds in
+  order): how well a goal is held at the end, where final success is one noisy reading and
+  best success a lucky one. ValueError if a seed has fewer than k evaluations."""
+  steps, success = curves(rows, goal)
+  if len(steps) < k:
+    raise ValueError(f"--tail {k}: only {len(steps)} evaluations up to step {steps[-1]}")
+  return [float(v) for v in success[-k:].mean(axis=0)]
+
+
 def curves(rows, goal):
   """steps (E,), success (E, seeds) for one eval goal."""
   steps = sorted({r["step"] for r in rows})

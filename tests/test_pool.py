@@ -249,3 +249,29 @@ def test_compare_paired_reads_the_seeds_both_runs_have_finished(tmp_path, capsys
   assert "hiro (b): seeds 0-1 only, the ones both runs have finished" in out
   row = [l for l in out.splitlines() if l.startswith("hiro (b)")][-2].split()
   assert row[2:] == ["16,0", "2/0/0", "0.500", "0/2/0/0", "0.500"]
+
+
+def test_compare_tail_prints_each_seeds_held_success(tmp_path, capsys):
+  """--tail K: each seed's mean success over its last K evaluations (with --at-step, the last K
+  up to it) and the first run against the others; more evaluations than a run has, or K < 1,
+  are refused."""
+  steps = (100, 200, 300)
+  a = _run(tmp_path / "a", 0, [[0.0, 1.0, 0.5], [0.2, 0.4, 0.0]], steps=steps)
+  b = _run(tmp_path / "b", 8, [[1.0, 0.0, 0.0], [0.6, 0.6, 0.9]], steps=steps)
+  assert compare.main([a, b, "--out", str(tmp_path / "cmp"), "--tail", "2"]) == 0
+  out = capsys.readouterr().out
+  held = out[out.index("held: each seed's mean success over its last 2 evaluations"):]
+  line = lambda run, goal: next(x for x in held.splitlines()
+                                if x.startswith(f"hiro ({run})") and x.split()[2] == goal)
+  assert line("a", "16,0").split()[-2:] == ["0.75", "0.20"]
+  assert line("b", "16,0").split()[-2:] == ["0.00", "0.75"]
+  assert line("a", "0,16").split()[-2:] == ["0.25", "0.80"]  # 1 minus the first goal's
+  assert "against hiro (a)" in held
+  assert compare.main([a, "--out", str(tmp_path / "cmp"), "--tail", "2", "--at-step", "200"]) == 0
+  held = capsys.readouterr().out
+  assert next(x for x in held.splitlines()[::-1] if x.startswith("hiro (a)") and " 16,0 " in x
+              ).split()[-2:] == ["0.50", "0.30"]
+  assert compare.main([a, "--out", str(tmp_path / "cmp"), "--tail", "4"]) == 2
+  assert "--tail 4: only 3 evaluations" in capsys.readouterr().err
+  assert compare.main([a, "--out", str(tmp_path / "cmp"), "--tail", "0"]) == 2
+  assert "--tail 0" in capsys.readouterr().err
