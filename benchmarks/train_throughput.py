@@ -69,7 +69,7 @@ def update_flops(tr) -> float:
   if cfg.hierarchical:
     hi, _ = level(tr.hi_nets, tr.n_hi_updates)
     n = tr.lo_nets
-    k = 10  # HIRO's candidates (hiro.correction_candidates)
+    k = 2 + cfg.correction_random  # hiro.correction_candidates: stored goal, s_{t+c} - s_t, draws
     rows = b * k * cfg.c  # the correction's forward pass: k candidates x c steps
     if cfg.shared_first_layer:  # first layer on b c per-step rows and b k per-candidate rows
       first = 2 * n.hidden[0] * (b * cfg.c * n.obs_size + b * k * len(tr.dims))
@@ -77,6 +77,11 @@ def update_flops(tr) -> float:
     else:
       one = rows * a_lo
     total += hi + (tr.n_hi_updates * one if cfg.relabel else 0)
+    if cfg.student:  # train._high_updates_with_student: the student's own TD3 steps, plus the
+      h = tr.hi_nets  # teacher's twin Q and actor on its batch (eq. 9, eq. 6)
+      c_hi = mlp_flops([h.obs_size + h.action_size, *h.hidden, 1])
+      a_hi = mlp_flops([h.obs_size, *h.hidden, h.action_size])
+      total += hi + b * (tr.n_hi_updates * 2 * c_hi + tr.n_hi_updates // cfg.policy_delay * a_hi)
   return float(total)
 
 
@@ -114,7 +119,11 @@ def build(task, algo, sets):
     kw[k] = type(getattr(TrainConfig(), k))(json.loads(v)) if not isinstance(
         getattr(TrainConfig(), k), tuple) else tuple(json.loads(v))
   steps = 2 * 10 * kw.get("num_envs", 1)
-  cfg = config_for_algo(algo, total_steps=steps, eval_every=steps, eval_episodes=1,
+  total = steps
+  if config_for_algo(algo).student:  # a (nominal) budget that one student phase fits, which
+    total = 2 * steps                # the config requires; the student's updates run at every t
+    kw = {"t_init": steps, "t_student": steps, **kw}
+  cfg = config_for_algo(algo, total_steps=total, eval_every=steps, eval_episodes=1,
                         warmup_steps=0, **kw)
   hyper = spec["hyper"] or Hyper()
   return env, make_train(env, cfg), hyper

@@ -29,7 +29,7 @@ BY_COST = ["test_brax_train.py", "test_envs.py", "test_faithful.py", "test_point
            "test_run.py", "test_train.py", "test_hac.py", "test_hirl.py", "test_schedules.py",
            "test_physics_parts.py", "test_update_counts.py", "test_td3_buffer.py", "test_brax.py",
            "test_hiro.py", "test_readme.py", "test_pool.py", "test_profile.py", "test_runtime.py",
-           "test_merge_dips.py", "test_doubles.py"]
+           "test_merge_dips.py", "test_train_throughput.py", "test_doubles.py"]
 
 
 def pytest_collection_modifyitems(items):
