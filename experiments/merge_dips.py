@@ -17,6 +17,12 @@ beta_start to beta_end over the merges, so later windows merge with a smaller β
 merge whose previous evaluation had success >= T is counted by its steps since the last merge,
 and it "fell" when its own success is below T. `--split N` adds Fisher's exact test (two-sided)
 of the fall rate at offsets below N against N and above: do held goals fall right after merges?
+
+`--recovery N` pairs evaluations instead: for each seed, goal and merge m with an evaluation at
+m and one at m + N before the next merge, the difference success(m + N) - success(m). It prints
+their mean, how many are positive, negative and zero, and the two-sided sign test (binomial,
+zeros left out): does the high level get better in the N steps after a merge? On a run without
+merges the same phase clock is the control (learning alone raises later evaluations a little).
 """
 
 import argparse
@@ -89,6 +95,33 @@ def split_test(falls: dict, split: int) -> dict:
   return {"early": (eh, ef), "late": (lh, lf), "p": p}
 
 
+def recovery(rows, merges, goals, after) -> list[float]:
+  """success(m + after) - success(m) for each (seed, goal) of `goals` and each merge m with an
+  evaluation at m and at m + after, m + after before the next merge."""
+  merges = sorted(merges)
+  series = collections.defaultdict(dict)
+  for r in rows:
+    if r["goal"] in goals:
+      series[(r["seed"], r["goal"])][r["step"]] = r["success"]
+  out = []
+  for s in series.values():
+    for i, m in enumerate(merges):
+      nxt = merges[i + 1] if i + 1 < len(merges) else None
+      if m in s and m + after in s and (nxt is None or m + after < nxt):
+        out.append(s[m + after] - s[m])
+  return out
+
+
+def sign_test(diffs) -> dict:
+  """Counts of positive, negative and zero differences and the two-sided sign test's p (zeros
+  left out; None when all are zero)."""
+  from scipy import stats
+  up, down = sum(d > 0 for d in diffs), sum(d < 0 for d in diffs)
+  p = float(stats.binomtest(up, up + down, 0.5).pvalue) if up + down else None
+  return {"up": up, "down": down, "zero": len(diffs) - up - down, "p": p,
+          "mean": float(np.mean(diffs)) if diffs else None}
+
+
 def main(argv):
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("runs", nargs="+")
@@ -101,7 +134,14 @@ def main(argv):
                  help="count evaluations that fall below success T after one at or above it")
   p.add_argument("--split", type=int, default=None, metavar="N",
                  help="with --falls: Fisher's test of falls at < N steps since a merge vs later")
+  p.add_argument("--recovery", type=int, default=None, metavar="N",
+                 help="pair each merge's evaluation with the one N env steps later: mean "
+                      "difference and sign test")
   a = p.parse_args(argv)
+  if a.recovery is not None and (a.recovery <= 0 or a.falls is not None):
+    print(f"merge_dips.py: --recovery {a.recovery}: must be a positive number of env steps, "
+          f"without --falls", file=sys.stderr)
+    return 2
   if a.falls is not None and not 0.0 < a.falls <= 1.0:
     print(f"merge_dips.py: --falls {a.falls}: must be a success level in (0, 1]",
           file=sys.stderr)
@@ -142,6 +182,17 @@ def main(argv):
     print(f"{c['algo']} ({os.path.basename(os.path.normpath(folder))}), {seeds} seeds, "
           f"goals {'; '.join(goals)}; {len(merges)} {what} every {t['t_student']} steps from "
           f"{merges[0] if merges else '-'}")
+    if a.recovery is not None:
+      t = sign_test(recovery(rows, merges, set(goals), a.recovery))
+      n = t["up"] + t["down"] + t["zero"]
+      if not n:
+        print(f"  no merge with evaluations at it and {a.recovery} steps later")
+        continue
+      p = "-" if t["p"] is None else f"{t['p']:.2g}"
+      print(f"  success {a.recovery} steps after a merge minus at it: mean {t['mean']:+.3f} over "
+            f"{n} (seed, goal, merge); {t['up']} up, {t['down']} down, {t['zero']} equal; "
+            f"sign test p = {p}")
+      continue
     if a.falls is not None:
       _print_falls(falls_by_offset(rows, merges, set(goals), a.falls), a.falls, a.split)
       continue

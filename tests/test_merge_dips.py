@@ -116,3 +116,35 @@ def test_main_counts_falls_and_refuses_bad_levels(tmp_path, capsys):
   assert "--falls 1.5: must be a success level in (0, 1]" in capsys.readouterr().err
   assert merge_dips.main([str(d), "--split", "1600"]) == 2
   assert "--split 1600: needs --falls" in capsys.readouterr().err
+
+
+def test_recovery_pairs_each_merge_with_a_later_evaluation_in_its_phase():
+  # goal "a": 0 at each merge, 1 two steps later, for both seeds (4 pairs, all up); at 4 steps
+  # only the second merge has a pair inside a phase (14 is not evaluated), seed 1 ends at 1.0
+  assert merge_dips.recovery(_rows(), [10, 20], {"a"}, 2) == [1.0, 1.0, 1.0, 1.0]
+  assert sorted(merge_dips.recovery(_rows(), [10, 20], {"a"}, 4)) == [0.5, 1.0]
+  # a later evaluation past the next merge belongs to that phase: not paired
+  assert merge_dips.recovery(_rows(), [10, 12, 20], {"a"}, 2) == [1.0, 1.0]
+  assert merge_dips.recovery(_rows(), [10, 20], {"b"}, 2) == [0.0] * 4
+
+
+def test_sign_test_has_the_binomial_answer():
+  t = merge_dips.sign_test([1.0, 1.0, 1.0, 1.0, 0.0])
+  assert (t["up"], t["down"], t["zero"]) == (4, 0, 1)
+  assert t["p"] == pytest.approx(2 / 16) and t["mean"] == pytest.approx(0.8)
+  t = merge_dips.sign_test([0.5, -0.25, 0.25, -0.5, 0.1])
+  assert (t["up"], t["down"]) == (3, 2) and t["p"] == pytest.approx(1.0)
+  assert merge_dips.sign_test([0.0, 0.0])["p"] is None
+
+
+def test_main_prints_the_recovery_and_refuses_bad_offsets(tmp_path, capsys):
+  d, _ = _run_folder(tmp_path)  # merges at 20000, 28000, 36000; rows at 20000 + 1600 are 1.0
+  assert merge_dips.main([str(d), "--goal", "a", "--recovery", "1600"]) == 0
+  out = capsys.readouterr().out.splitlines()
+  assert out[1] == ("  success 1600 steps after a merge minus at it: mean +1.000 over 4 (seed, "
+                    "goal, merge); 4 up, 0 down, 0 equal; sign test p = 0.12")
+  assert merge_dips.main([str(d), "--goal", "a", "--recovery", "800"]) == 0
+  assert "no merge with evaluations at it and 800 steps later" in capsys.readouterr().out
+  assert merge_dips.main([str(d), "--recovery", "0"]) == 2
+  assert "--recovery 0: must be a positive number" in capsys.readouterr().err
+  assert merge_dips.main([str(d), "--recovery", "1600", "--falls", "0.8"]) == 2
