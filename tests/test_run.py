@@ -874,3 +874,59 @@ def test_resume_refuses_a_budget_that_changes_hirls_phases(tmp_path, capsys):
   assert run.main(args("hiro", 2000) + ["resume=true"]) == 2
   err = capsys.readouterr().err
   assert "phases" not in err and "no complete checkpoint" in err, err
+
+
+def test_merge_probe_evaluates_the_high_level_merged_with_its_student(tiny_run, tmp_path,
+                                                                      capsys):
+  """experiments/merge_probe.py: each beta's evaluation is Trainer.evaluate of the state whose
+  high-level actor is beta theta_s + (1 - beta) theta_h (beta 0: the high level, 1: the
+  student), over the same keys for every beta; main reads a HiRL checkpoint, names the phase,
+  and refuses runs without a student and bad values."""
+  import jax
+  import orbax.checkpoint as ocp
+
+  import merge_probe
+  from hirl_jax import runs
+  args = TINY + ["algo=hirl", "train.t_init=400", "train.t_student=800"]  # one phase, 400-1200
+  cfg = run.compose(args)
+  _, trainer, hyper, _ = run.build(cfg)
+  keys = jax.random.split(jax.random.PRNGKey(3), 2)
+  state = jax.vmap(trainer.init, in_axes=(0, None))(keys, hyper)
+  state = state.replace(steps=state.steps + 600)  # 200 steps into the phase
+  st = jax.tree.map(lambda x: x[1], state)
+  key = jax.random.PRNGKey(7)
+  got = merge_probe.merged_evaluations(trainer, st, [0.0, 0.25, 1.0], key, repeats=2)
+  ev = jax.jit(trainer.evaluate)
+  for beta in (0.0, 0.25, 1.0):
+    actor = jax.tree.map(lambda h, s: beta * s + (1 - beta) * h, st.hi.actor, st.student.actor)
+    m = st.replace(hi=st.hi.replace(actor=actor))
+    want = [ev(m, k) for k in jax.random.split(key, 2)]
+    for name in ("success", "return", "final_distance"):
+      np.testing.assert_allclose(got[beta][name], np.mean([w[name] for w in want], 0),
+                                 rtol=1e-5, atol=1e-5)
+  # the two networks act differently, so the betas' evaluations can tell them apart
+  assert not np.allclose(got[0.0]["return"], got[1.0]["return"])
+  out = tmp_path / "hirl"
+  out.mkdir()
+  (out / "config.yaml").write_text(run._config_text(cfg))
+  with ocp.CheckpointManager(str(out / "checkpoints")) as mgr:
+    mgr.save(1, args=ocp.args.StandardSave(runs.to_checkpoint(state)))
+    mgr.wait_until_finished()
+  capsys.readouterr()
+  assert merge_probe.main([str(out), "--seed", "1", "--beta", "0,0.25,1", "--repeats", "2",
+                           "--key", "7"]) == 0
+  lines = capsys.readouterr().out.splitlines()
+  assert lines[0] == ("hirl hirl, seed 1, checkpoint 1 at 600 env steps: phase 1 of 1, 200 of "
+                      "its 800 steps done; its merge at 1200 uses beta 0.5")
+  assert lines[1].startswith(f"{cfg.eval_episodes} episodes per goal x 2")
+  rows = [l.split() for l in lines[3:]]
+  assert [r[0] for r in rows] == ["0", "0.25", "1"]
+  for r, beta in zip(rows, (0.0, 0.25, 1.0)):
+    assert [float(x) for x in r[1:-1]] == pytest.approx(got[beta]["success"], abs=0.006)
+    assert float(r[-1]) == pytest.approx(float(got[beta]["final_distance"].mean()), abs=0.006)
+  for argv, words in (([str(tiny_run)], "algo=hiro has no student"),
+                      ([str(out), "--beta", "0,1.5"], "--beta 0,1.5: must be"),
+                      ([str(out), "--seed", "2"], "--seed 2: the run has seeds 0 to 1"),
+                      ([str(out), "--repeats", "0"], "--repeats 0: must be a positive")):
+    assert merge_probe.main(argv) == 2
+    assert words in capsys.readouterr().err
