@@ -29,7 +29,7 @@ import results  # noqa: E402
 
 # run.py's settings that do not change what a seed learns
 RUNNER_KEYS = ("seed", "seeds", "out", "compile", "logger", "checkpoint_every",
-               "keep_checkpoints", "resume", "workers", "pooled_from")
+               "keep_checkpoints", "keep_every", "resume", "workers", "pooled_from")
 
 
 class PoolError(ValueError):

@@ -18,7 +18,9 @@ stopped run keeps what it had:
                              "stats": mean, IQM and bootstrap 95 % CI of both across seeds}
   DIR/learning_curves.png   success vs steps, mean and CI across seeds, a panel per eval goal
   DIR/best_final.png        best and final success per seed
-  DIR/checkpoints/          orbax checkpoints every `checkpoint_every` evaluations
+  DIR/checkpoints/          orbax checkpoints every `checkpoint_every` evaluations (the newest
+                            `keep_checkpoints`, and those whose index is a multiple of
+                            `keep_every`)
 
 `resume=true` continues a stopped run from its last checkpoint (the config must match, but for
 `steps`: a larger `steps` extends a finished or stopped run, as if it had been asked for from
@@ -167,6 +169,10 @@ def _check_common(cfg) -> int:
   for key in ("seeds", "steps", "eval_every", "eval_episodes", "checkpoint_every",
               "keep_checkpoints"):
     positive_int(key)
+  if cfg.keep_every is not None and (not isinstance(cfg.keep_every, int)
+                                     or isinstance(cfg.keep_every, bool) or cfg.keep_every <= 0):
+    raise UsageError(f"keep_every={cfg.keep_every!r}: must be a positive integer (a checkpoint "
+                     f"index is an evaluation block) or null")
   if not isinstance(cfg.resume, bool):
     raise UsageError(f"resume={cfg.resume!r}: must be true or false")
   if cfg.compile not in COMPILE:
@@ -266,8 +272,8 @@ def seed_keys(cfg):
   return keys if cfg.only_seed is None else keys[cfg.only_seed:cfg.only_seed + 1]
 
 
-NOT_COMPARED = ("out", "compile", "tune_malloc")  # a run may resume elsewhere, or compiled or
-# allocated otherwise: none of these changes the maths
+NOT_COMPARED = ("out", "compile", "tune_malloc", "keep_every")  # a run may resume elsewhere,
+# compiled, allocated or checkpointed otherwise: none of these changes the maths
 EXTENDABLE = ("steps",)  # resume=true may change the budget: it sets how many blocks run,
 # not what any block computes (for a student algorithm, only while its phases stay as many:
 # _check_extension)
@@ -598,7 +604,8 @@ def main(argv: list[str]) -> int:
   trainer, init, block = _programs(cfg, trainer)
   ckpt_dir = os.path.abspath(os.path.join(out, "checkpoints"))
   manager = ocp.CheckpointManager(
-      ckpt_dir, options=ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints))
+      ckpt_dir, options=ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints,
+                                                     keep_period=cfg.keep_every))
   names = list(env.eval_goal_names)
   rows, start, seconds_before = [], 0, 0.0
   if cfg.resume:

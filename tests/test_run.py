@@ -395,7 +395,9 @@ def test_tune_malloc_is_applied_unless_false(monkeypatch):
     (["seeds=2", "only_seed=2"], ["only_seed", "2", "0 to 1"]),
     (["seeds=2", "only_seed=yes"], ["only_seed", "yes"]),
     (["seeds=2", "only_seed=0", "workers=2"], ["only_seed", "workers=2", "workers=1"]),
-    (["algo=brax_sac", "env=pointmaze", "workers=2"], ["workers", "brax_sac"])])
+    (["algo=brax_sac", "env=pointmaze", "workers=2"], ["workers", "brax_sac"]),
+    (["keep_every=0"], ["keep_every=0", "positive integer", "null"]),
+    (["keep_every=true"], ["keep_every=True", "positive integer"])])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path):
   assert run.main(args + [f"out={tmp_path}/x"]) == 2
   err = capsys.readouterr().err.strip()
@@ -930,3 +932,12 @@ def test_merge_probe_evaluates_the_high_level_merged_with_its_student(tiny_run, 
                       ([str(out), "--repeats", "0"], "--repeats 0: must be a positive")):
     assert merge_probe.main(argv) == 2
     assert words in capsys.readouterr().err
+
+
+def test_keep_every_keeps_those_checkpoints_beside_the_newest(tmp_path):
+  """keep_checkpoints=1 keep_every=2 on 3 evaluation blocks: checkpoint 1 is deleted, 2 (a
+  multiple of 2) and 3 (the newest) stay."""
+  out = tmp_path / "keep"
+  args = [a.replace("steps=1600", "steps=2400") for a in TINY]
+  assert run.main(args + ["algo=hiro", "keep_checkpoints=1", "keep_every=2", f"out={out}"]) == 0
+  assert sorted(int(d) for d in os.listdir(out / "checkpoints") if d.isdigit()) == [2, 3]

@@ -24,6 +24,8 @@ out: null  # results folder; default runs/<env>-<algo>
 resume: false  # continue the run in `out` from its last checkpoint
 checkpoint_every: 1  # evaluations between orbax checkpoints
 keep_checkpoints: 2  # newest checkpoints kept
+keep_every: null  # also keep every checkpoint whose index is a multiple of this (orbax's
+                  # keep_period), e.g. for experiments/merge_probe.py on a run's earlier phases
 compile: optimized  # quick: XLA's CPU backend optimisation off, for smoke runs: programs
                    # compile ~30 % faster and run ~2x slower (hirl_jax.train.QUICK_COMPILE)
 tune_malloc: true  # keep glibc malloc from unmapping freed blocks, so XLA's per-call intermediates
