@@ -11,6 +11,9 @@ eval goal, the high level choosing every subgoal), with --episodes per goal (def
 eval_episodes), repeated R times under keys split from --key; every β gets the same keys, so
 the β's differ by their parameters only. A checkpoint taken mid-phase holds a student part way
 through its phase (the run's own merge comes at the phase's end, with the β the output names).
+run.py keeps the newest `keep_checkpoints` only; `keep_every=K` also keeps those whose index is
+a multiple of K (`keep_every=1`: all, ~250 MB each on the ant under `fast`). With 50k-step
+blocks and 100k-step phases from t_init 200k, the odd indices from 5 are the mid-phase ones.
 Prints, per β, the success at the episode's end per eval goal and the mean final distance.
 """
 
