@@ -61,16 +61,22 @@ def by_offset(rows, merges, goals, every=None) -> dict:
   return {k: (float(np.mean(v)), len(v)) for k, v in sorted(cells.items())}
 
 
+def _series(rows, goals) -> dict:
+  """{(seed, goal): {step: success}} over the rows of `goals`."""
+  series = collections.defaultdict(dict)
+  for r in rows:
+    if r["goal"] in goals:
+      series[(r["seed"], r["goal"])][r["step"]] = r["success"]
+  return series
+
+
 def falls_by_offset(rows, merges, goals, threshold) -> dict:
   """{offset: (held, fell)} over the rows of `goals`: for each (seed, goal) and each pair of
   consecutive evaluations (a, b) with b at or after the first merge and success at a >=
   `threshold`, offset = b minus the last merge at or before b; `held` counts such pairs and
   `fell` those whose success at b is below `threshold`."""
   merges = sorted(merges)
-  series = collections.defaultdict(dict)
-  for r in rows:
-    if r["goal"] in goals:
-      series[(r["seed"], r["goal"])][r["step"]] = r["success"]
+  series = _series(rows, goals)
   held, fell = collections.Counter(), collections.Counter()
   for s in series.values():
     steps = sorted(s)
@@ -99,10 +105,7 @@ def recovery(rows, merges, goals, after) -> list[float]:
   """success(m + after) - success(m) for each (seed, goal) of `goals` and each merge m with an
   evaluation at m and at m + after, m + after before the next merge."""
   merges = sorted(merges)
-  series = collections.defaultdict(dict)
-  for r in rows:
-    if r["goal"] in goals:
-      series[(r["seed"], r["goal"])][r["step"]] = r["success"]
+  series = _series(rows, goals)
   out = []
   for s in series.values():
     for i, m in enumerate(merges):
