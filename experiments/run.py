@@ -277,9 +277,11 @@ NOT_COMPARED = ("out", "compile", "tune_malloc", "keep_every")  # a run may resu
 EXTENDABLE = ("steps",)  # resume=true may change the budget: it sets how many blocks run,
 # not what any block computes (for a student algorithm, only while its phases stay as many:
 # _check_extension)
+ADDED_KEYS = {("train", "student_init"): "fresh"}  # keys added after runs were written: a
+# config.yaml without one was made with this value (the behaviour before the key existed)
 
 
-def _config_text(cfg, for_comparing: bool = False) -> str:
+def _config_dict(cfg, for_comparing: bool = False) -> dict:
   """The config as written to config.yaml (without `resume`; without NOT_COMPARED and
   EXTENDABLE for comparing)."""
   from omegaconf import OmegaConf
@@ -288,17 +290,25 @@ def _config_text(cfg, for_comparing: bool = False) -> str:
   if for_comparing:
     for k in NOT_COMPARED + EXTENDABLE:
       c.pop(k, None)
-  return OmegaConf.to_yaml(c)
+  return c
+
+
+def _config_text(cfg) -> str:
+  from omegaconf import OmegaConf
+  return OmegaConf.to_yaml(_config_dict(cfg))
 
 
 def _same_config(path: str, cfg) -> bool:
   """Whether cfg may resume the run whose config.yaml is at path: the same config but for
-  NOT_COMPARED and EXTENDABLE."""
+  NOT_COMPARED and EXTENDABLE, and with any of ADDED_KEYS it lacks at their old value."""
   from omegaconf import OmegaConf
-  old = OmegaConf.load(path)
+  old = OmegaConf.to_container(OmegaConf.load(path))
   for k in NOT_COMPARED + EXTENDABLE:
     old.pop(k, None)
-  return OmegaConf.to_yaml(old) == _config_text(cfg, for_comparing=True)
+  for (section, k), v in ADDED_KEYS.items():
+    if section in old and k not in old[section]:
+      old[section][k] = v
+  return old == _config_dict(cfg, for_comparing=True)
 
 
 def _check_extension(cfg, tc, old_steps: int) -> None:

@@ -33,6 +33,7 @@ from hirl_jax.buffer import (ReplayBuffer, buffer_add, buffer_init, buffer_sampl
 
 ALGOS = ("td3", "hac", "hiro", "hiro_norelabel", "hirl", "hirl_norelabel", "hirl_noex")
 STUDENT_ALGOS = ("hirl", "hirl_norelabel", "hirl_noex")
+STUDENT_INITS = ("fresh", "teacher")  # TrainConfig.student_init
 # The student's random numbers are folded off the keys HIRO's code path would use anyway, with
 # this tag (not a small integer: fold_in(k, i) equals split(k, n)[i]), so that HiRL with its
 # additions switched off (beta 0, p_threshold 1) draws HIRO's random numbers and is HIRO up to
@@ -78,6 +79,10 @@ class TrainConfig:
   multi_policy: bool = True  # eq. 12: the student proposes subgoals (False for hirl_noex)
   recent_window: int = 10_000  # hirl_norelabel: the student samples the newest high transitions
   merge_targets: bool = True  # eq. 10-11 merge applied to the target networks as well
+  student_init: str = "fresh"  # SPEC §3: each phase's student is a new random init ("fresh");
+  # "teacher" starts it as a copy of the high level (networks and targets; fresh Adam states),
+  # so that the merge interpolates between a network and its own fine-tuned copy
+  # (docs/deviations.md, docs/hirl-defaults.md)
   # HAC (SPEC §4): each bounded critic's value at initialisation, as HAC's reference sets it
   # (its critic.py: q_init = -0.067, an optimistic start near 0); None starts at -H / 2
   hac_q_init: float | None = -0.067
@@ -537,9 +542,16 @@ class Trainer:
 
   def _start_phase(self, st: TrainState):
     """A phase starts: a fresh student (params and Adam state) from a key folded off the
-    iteration's (STUDENT_STREAM), which leaves the loop's own stream as HIRO's."""
+    iteration's (STUDENT_STREAM), which leaves the loop's own stream as HIRO's. With
+    student_init="teacher" its networks and targets are the high level's instead (Adam's state
+    is fresh either way)."""
     k_new = jax.random.fold_in(st.key, STUDENT_STREAM)
-    return st.replace(student=td3_init(self.hi_nets, k_new, st.hyper.hi))
+    student = td3_init(self.hi_nets, k_new, st.hyper.hi)
+    if self.cfg.student_init == "teacher":
+      student = student.replace(actor=st.hi.actor, critic=st.hi.critic,
+                                actor_target=st.hi.actor_target,
+                                critic_target=st.hi.critic_target)
+    return st.replace(student=student)
 
   def _end_phase(self, st: TrainState, k):
     """Phase k ends: merge its student into the high level (eq. 10-11)."""
@@ -767,6 +779,8 @@ def _validate(env, cfg: TrainConfig) -> None:
       bad("update_ratio", cfg.update_ratio,
           f"gives {n} {name}-level critic updates per iteration; it must be a positive multiple "
           f"of policy_delay={cfg.policy_delay} (change update_ratio, num_envs or segments_per_iter)")
+  if cfg.student_init not in STUDENT_INITS:
+    bad("student_init", cfg.student_init, f"allowed: {list(STUDENT_INITS)}")
   if cfg.student:
     for k in ("t_init", "t_student"):
       v = getattr(cfg, k)

@@ -182,6 +182,38 @@ def test_students_are_fresh_at_phase_starts_only():
         assert count(i, part) == count(i - 1, part) + n, (i, part)
 
 
+def test_teacher_init_students_start_as_copies_of_the_high_level():
+  """student_init="teacher": at each phase start the student's networks and targets are the
+  high level's as they are then, and its Adam state is fresh. With frozen learners (setting 0)
+  it stays that copy through the iteration; with learning (setting 1) a phase start replaces
+  a student that has drifted from the high level by a copy of it. A value other than the two
+  is refused by name."""
+  trainer = tiny("hirl", t_student=4 * S, student_init="teacher")
+  states, _ = _run_iterations_vmapped(trainer, [FROZEN, Hyper()], PHASE_STARTS[1] * S + S)
+  parts = ("actor", "critic", "actor_target", "critic_target")
+  for i in PHASE_STARTS:
+    for part in parts:
+      np.testing.assert_array_equal(_leaves(getattr(states[i].student, part), 0),
+                                    _leaves(getattr(states[i].hi, part), 0), err_msg=f"{i} {part}")
+  n_hi = trainer.n_hi_updates
+  i = PHASE_STARTS[1]
+  for part, n in (("critic", n_hi), ("actor", n_hi // trainer.cfg.policy_delay)):
+    assert int(getattr(states[i].student, f"{part}_opt").count[1]) == n, part
+  # learning (setting 1): where the old student and the merged high level differ, a phase
+  # start replaces the student by that high level, with Adam's step counts at 0
+  before = jax.tree.map(lambda x: x[1], states[i - 1])
+  after = quick.jit(trainer._start_phase)(before)
+  for part in parts:
+    h = np.concatenate([np.ravel(x) for x in jax.tree.leaves(getattr(before.hi, part))])
+    assert not np.array_equal(np.concatenate([np.ravel(x) for x in jax.tree.leaves(
+        getattr(before.student, part))]), h), part
+    np.testing.assert_array_equal(np.concatenate([np.ravel(x) for x in jax.tree.leaves(
+        getattr(after.student, part))]), h, err_msg=part)
+  assert int(after.student.actor_opt.count) == int(after.student.critic_opt.count) == 0
+  with pytest.raises(ValueError, match="student_init='copy'.*allowed: \\['fresh', 'teacher'\\]"):
+    tiny("hirl", student_init="copy")
+
+
 def test_hirl_with_its_additions_off_is_hiro():
   """beta 0 at both merges and p_threshold 1 (the student never acts): from the same key, HiRL's
   program draws HIRO's random numbers and leaves both levels' networks and optimisers, both

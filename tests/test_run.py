@@ -320,6 +320,20 @@ def test_a_run_resumes_with_either_compile(tiny_run):
   assert not run._same_config(tiny_run / "config.yaml", run.compose(other + ["compile=quick"]))
 
 
+def test_a_run_written_before_a_key_existed_resumes_with_its_old_value(tiny_run, tmp_path):
+  """A config.yaml without train.student_init (runs before it existed) compares equal to the
+  key's old behaviour, "fresh", and not to "teacher"."""
+  from omegaconf import OmegaConf
+  old = OmegaConf.load(tiny_run / "config.yaml")
+  assert old.train.student_init == "fresh"
+  del old.train["student_init"]
+  OmegaConf.save(old, tmp_path / "config.yaml")
+  args = TINY + ["algo=hiro", f"out={tiny_run}", "resume=true"]
+  assert run._same_config(tmp_path / "config.yaml", run.compose(args))
+  assert not run._same_config(tmp_path / "config.yaml",
+                              run.compose(args + ["train.student_init=teacher"]))
+
+
 def test_resume_with_a_larger_budget_extends_the_run(tiny_run, tmp_path, capsys):
   """A finished 1-block run resumed with steps=1600 ends with the 2-block tiny run's metrics
   and summary (but for the clock) and writes the new budget into its config.yaml; a budget
@@ -382,6 +396,7 @@ def test_tune_malloc_is_applied_unless_false(monkeypatch):
     (["train.hidden_lo=[0]"], ["train.hidden_lo"]), (["resume=maybe"], ["resume"]),
     (["train.relabel=3"], ["train.relabel", "true or false"]),
     (["train.goal_space=xyz"], ["goal_space", "xyz"]),
+    (["algo=hirl", "train.student_init=copy"], ["student_init", "copy", "fresh", "teacher"]),
     (["train.correction_random=-1"], ["correction_random", "-1", ">= 0"]),
     (["train.correction_fraction=0"], ["correction_fraction", "0", "(0, 1]"]),
     (["train.correction_fraction=1.5"], ["correction_fraction", "1.5", "(0, 1]"]),

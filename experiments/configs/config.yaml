@@ -62,6 +62,8 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   multi_policy: true
   recent_window: 10000
   merge_targets: true
+  student_init: fresh  # SPEC §3: every phase's student is a new random init; teacher: a copy of
+                       # the high level (fresh Adam), so the merge averages aligned networks
   # HAC: each bounded critic -H sigmoid(f + offset) reads this at initialisation (f = 0), as
   # in HAC's reference (critic.py: q_init = -0.067); must lie in (-c, 0)
   hac_q_init: -0.067
