@@ -9,7 +9,8 @@ checkpoints) must match, and so must the evaluation steps; the root seeds must d
 with the same `seed` draw related streams (`jax.random.split(PRNGKey(seed), seeds)`). `--allow KEY`
 lets one named setting differ (e.g. `train.shared_first_layer`, which a run made before it existed
 lacks, and which changes rounding only); the pooled config.yaml lists each run's value of it under
-`pooled_differences`.
+`pooled_differences`. A run that lacks a key listed in `results.ADDED_KEYS` (added since it
+was written) is read at that key's old value.
 
 DIR gets what run.py writes (config.yaml, metrics.csv, summary.json, both plots) over all the
 pooled seeds, numbered in the order given; config.yaml's `pooled_from` names each run (its path
@@ -49,7 +50,7 @@ def _flat(d, prefix=""):
 def _load_config(folder):
   import yaml
   with open(os.path.join(folder, "config.yaml")) as f:
-    return yaml.safe_load(f)
+    return results.with_added_keys(yaml.safe_load(f))
 
 
 def check_poolable(folders, configs, allow=()) -> dict:

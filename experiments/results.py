@@ -178,6 +178,21 @@ def seeds_for_power(draw_a, draw_b, power: float = 0.8, alpha: float = 0.05,
   return hi
 
 
+# Config keys added after runs were written (section, key): a config.yaml without one was
+# made with this value, the behaviour before the key existed. run.py's resume=true and pool.py
+# read such a run as if it held the key at that value.
+ADDED_KEYS = {("train", "student_init"): "fresh"}
+
+
+def with_added_keys(config: dict) -> dict:
+  """`config` (a run's config.yaml as a dict) with any ADDED_KEYS it lacks at their old value."""
+  out = {k: dict(v) if isinstance(v, dict) else v for k, v in config.items()}
+  for (section, k), v in ADDED_KEYS.items():
+    if isinstance(out.get(section), dict) and k not in out[section]:
+      out[section][k] = v
+  return out
+
+
 FIRST_SUCCESS_THRESHOLD = 0.8  # issue 13: "time to success" is the first evaluation at >= 0.8
 
 

@@ -277,8 +277,6 @@ NOT_COMPARED = ("out", "compile", "tune_malloc", "keep_every")  # a run may resu
 EXTENDABLE = ("steps",)  # resume=true may change the budget: it sets how many blocks run,
 # not what any block computes (for a student algorithm, only while its phases stay as many:
 # _check_extension)
-ADDED_KEYS = {("train", "student_init"): "fresh"}  # keys added after runs were written: a
-# config.yaml without one was made with this value (the behaviour before the key existed)
 
 
 def _config_dict(cfg, for_comparing: bool = False) -> dict:
@@ -300,14 +298,12 @@ def _config_text(cfg) -> str:
 
 def _same_config(path: str, cfg) -> bool:
   """Whether cfg may resume the run whose config.yaml is at path: the same config but for
-  NOT_COMPARED and EXTENDABLE, and with any of ADDED_KEYS it lacks at their old value."""
+  NOT_COMPARED and EXTENDABLE, and with any of results.ADDED_KEYS it lacks at their old value."""
+  import results
   from omegaconf import OmegaConf
-  old = OmegaConf.to_container(OmegaConf.load(path))
+  old = results.with_added_keys(OmegaConf.to_container(OmegaConf.load(path)))
   for k in NOT_COMPARED + EXTENDABLE:
     old.pop(k, None)
-  for (section, k), v in ADDED_KEYS.items():
-    if section in old and k not in old[section]:
-      old[section][k] = v
   return old == _config_dict(cfg, for_comparing=True)
 
 

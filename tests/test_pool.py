@@ -148,6 +148,21 @@ def test_runner_settings_may_differ_and_allowed_keys_are_recorded(tmp_path):
       "train.batch_size": [100, 50], "train.shared_first_layer": [None, True]}
 
 
+def test_a_run_without_a_key_added_since_pools_at_its_old_value(tmp_path, capsys):
+  """A config.yaml without train.student_init (written before it existed) pools with a run at
+  "fresh", its behaviour then, and not with one at "teacher"; the pool records "fresh"."""
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5]])
+  b = _run(tmp_path / "b", 1, [[0.2, 1.0]], changes={"train.student_init": "fresh"})
+  c = _run(tmp_path / "c", 2, [[0.2, 1.0]], changes={"train.student_init": "teacher"})
+  assert "student_init" not in yaml.safe_load(open(os.path.join(a, "config.yaml")))["train"]
+  assert pool.main([a, b, "--out", str(tmp_path / "p")]) == 0
+  assert yaml.safe_load((tmp_path / "p" / "config.yaml").read_text())["train"][
+      "student_init"] == "fresh"
+  assert pool.main([a, c, "--out", str(tmp_path / "q")]) == 2
+  err = capsys.readouterr().err
+  assert "train.student_init is 'teacher'" in err and "but 'fresh'" in err, err
+
+
 def test_other_refusals(tmp_path, capsys):
   a = _run(tmp_path / "a", 0, [[0.9, 0.5]])
   b = _run(tmp_path / "b", 1, [[0.2, 1.0]])
