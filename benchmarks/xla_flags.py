@@ -1,7 +1,10 @@
 """Does an XLA:CPU runtime flag speed up training? Alternating A/B rounds in fresh processes.
 
     python benchmarks/xla_flags.py [--rounds 3] [--task antmaze] [--algo hiro]
-        [--flags "--xla_cpu_use_onednn=true" ...] [--set key=value ...]
+        [--flags xla_cpu_use_onednn=true ...] [--set key=value ...]
+
+Name each flag without its leading `--` (argparse would read `--xla_...` as an option of its
+own); the script adds it.
 
 XLA reads XLA_FLAGS once per process, so each case is `train_throughput.py --case` (iterations
 of collection and every update at the paper's schedule, 1 seed, no evaluation) in a fresh
@@ -77,7 +80,8 @@ def main():
   round_args(p)
   p.add_argument("--flags", nargs="+", default=list(DEFAULT_FLAGS))
   a = p.parse_args()
-  cases = {f or "(no flag)": (f, a.set) for f in [""] + a.flags}
+  flags = [f.strip() if f.strip().startswith("--") else "--" + f.strip() for f in a.flags]
+  cases = {f or "(no flag)": (f, a.set) for f in [""] + flags}
   alternating_rounds(cases, a.rounds, a.task, a.algo, a.iters, f"{a.task} {a.algo}, 1 seed")
 
 
