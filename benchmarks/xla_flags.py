@@ -4,7 +4,8 @@
         [--flags xla_cpu_use_onednn=true ...] [--set key=value ...]
 
 Name each flag without its leading `--` (argparse would read `--xla_...` as an option of its
-own); the script adds it.
+own); the script adds it. `--tunables glibc.malloc.hugetlb=1` (a GLIBC_TUNABLES value, read by
+glibc when a process starts) runs every flag, the baseline included, both without and with it.
 
 XLA reads XLA_FLAGS once per process, so each case is `train_throughput.py --case` (iterations
 of collection and every update at the paper's schedule, 1 seed, no evaluation) in a fresh
@@ -30,13 +31,16 @@ DEFAULT_FLAGS = (
 )
 
 
-def one_case(task, algo, flag, sets, iters, args=()) -> dict:
+def one_case(task, algo, flag, sets, iters, args=(), tunables="") -> dict:
   """`train_throughput.py --case` in a fresh process, with XLA flag `flag`, TrainConfig `--set`
-  values `sets` and extra command-line `args`: its result dict (sps_per_seed, flops, ...)."""
+  values `sets`, extra command-line `args` and GLIBC_TUNABLES `tunables` (none if empty): its
+  result dict (sps_per_seed, flops, ...)."""
   case = json.dumps({"task": task, "algo": algo, "seeds": 1})
   cmd = [sys.executable, os.path.join(os.path.dirname(__file__), "train_throughput.py"),
          "--case", case, "--iters", str(iters), *args] + sum((["--set", s] for s in sets), [])
   env = dict(os.environ, XLA_FLAGS=" ".join(f for f in (os.environ.get("XLA_FLAGS", ""), flag) if f))
+  if tunables:
+    env["GLIBC_TUNABLES"] = ":".join(t for t in (os.environ.get("GLIBC_TUNABLES", ""), tunables) if t)
   out = subprocess.run(cmd, capture_output=True, text=True, env=env)
   if out.returncode:
     raise RuntimeError(f"case {flag!r} {list(args)} failed:\n{out.stderr[-2000:]}")
@@ -45,8 +49,8 @@ def one_case(task, algo, flag, sets, iters, args=()) -> dict:
 
 def alternating_rounds(cases: dict, rounds: int, task: str, algo: str, iters: int,
                        title: str, width: int = 72) -> dict:
-  """cases: name -> (XLA flag, TrainConfig `--set` values[, extra train_throughput args]), the
-  first being the baseline. Runs `rounds` rounds, each case once per round in a fresh process;
+  """cases: name -> (XLA flag, TrainConfig `--set` values[, extra train_throughput args[,
+  GLIBC_TUNABLES]]), the first being the baseline. Runs `rounds` rounds, each case once per round in a fresh process;
   prints every round's env steps/s, then per case the median and the median per-round ratio to
   the baseline. Returns name -> the rounds' result dicts (`one_case`)."""
   runs = {c: [] for c in cases}
@@ -79,9 +83,13 @@ def main():
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   round_args(p)
   p.add_argument("--flags", nargs="+", default=list(DEFAULT_FLAGS))
+  p.add_argument("--tunables", default="", help="a GLIBC_TUNABLES value: each flag without and with it")
   a = p.parse_args()
   flags = [f.strip() if f.strip().startswith("--") else "--" + f.strip() for f in a.flags]
-  cases = {f or "(no flag)": (f, a.set) for f in [""] + flags}
+  cases = {}
+  for f in [""] + flags:
+    for t in dict.fromkeys(["", a.tunables]):
+      cases[(f or "(no flag)") + (f" GLIBC_TUNABLES={t}" if t else "")] = (f, a.set, (), t)
   alternating_rounds(cases, a.rounds, a.task, a.algo, a.iters, f"{a.task} {a.algo}, 1 seed")
 
 
