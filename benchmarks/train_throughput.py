@@ -2,8 +2,8 @@
 cold compile time and peak memory.
 
     python benchmarks/train_throughput.py [--envs antmaze,pointmaze] [--seeds 1,10]
-        [--iters 20] [--algo hiro,hirl] [--set key=value ...] [--rss] [--no-compile]
-        [--no-tune-malloc]
+        [--iters 20] [--windows 3] [--algo hiro,hirl] [--set key=value ...] [--rss]
+        [--no-compile] [--no-tune-malloc]
 
 For each task and seed count it times `iters` training iterations (collection and every update
 the paper's schedule owes, no evaluation) inside one jitted scan, then the updates alone, and
@@ -85,9 +85,10 @@ def update_flops(tr) -> float:
   return float(total)
 
 
-def timed(fn, *args, reps=3, donated=False):
-  """Best wall time of `reps` calls. With `donated`, fn takes and returns the one state, which
-  is threaded through the calls (as the runner does), so only one copy is ever alive."""
+def timed(fn, *args, reps=3, donated=False, times=None):
+  """Best wall time of `reps` calls (each call's time appended to `times` if given). With
+  `donated`, fn takes and returns the one state, which is threaded through the calls (as the
+  runner does), so only one copy is ever alive."""
   out = jax.block_until_ready(fn(*args))
   best = float("inf")
   for _ in range(reps):
@@ -95,7 +96,10 @@ def timed(fn, *args, reps=3, donated=False):
       args = (out,) + args[1:]
     t = time.perf_counter()
     out = jax.block_until_ready(fn(*args))
-    best = min(best, time.perf_counter() - t)
+    dt = time.perf_counter() - t
+    best = min(best, dt)
+    if times is not None:
+      times.append(dt)
   return best, out
 
 
@@ -129,7 +133,9 @@ def build(task, algo, sets):
   return env, make_train(env, cfg), hyper
 
 
-def run_case(task, algo, seeds, iters, sets):
+def run_case(task, algo, seeds, iters, sets, windows=3):
+  """One case: its env steps/s per seed (the best of `windows` timed calls of `iters`
+  iterations; `window_sps` holds each call's), update FLOP/s, faults, compile time, RSS."""
   env, tr, hyper = build(task, algo, sets)
   keys = jax.random.split(jax.random.PRNGKey(0), seeds)
   init = jax.jit(vmap_seeds(tr.init))
@@ -152,12 +158,14 @@ def run_case(task, algo, seeds, iters, sets):
   compile_s = time.perf_counter() - t0
   st = f_train(st)  # fills the buffers a little
   faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-  t_train, st = timed(f_train, st, donated=True)
-  faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults  # over 1 + 3 calls
+  times = []
+  t_train, st = timed(f_train, st, donated=True, reps=windows, times=times)
+  faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults  # over 1 + windows calls
   t_upd, _ = timed(jax.jit(updates_only, donate_argnums=0), st, donated=True)
   steps = iters * tr.cfg.steps_per_iter
   return dict(task=task, seeds=seeds, sps_per_seed=steps / t_train,
-              faults_per_step=faults / (4 * steps * seeds),
+              window_sps=[steps / t for t in times],
+              faults_per_step=faults / ((1 + windows) * steps * seeds),
               flops=update_flops(tr) * iters * seeds / t_upd, upd_frac=t_upd / t_train,
               compile_s=compile_s, rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 
@@ -183,13 +191,15 @@ def main():
   p.add_argument("--no-compile", action="store_true", help="skip the cold-compile figures")
   p.add_argument("--no-tune-malloc", action="store_true",
                  help="leave glibc malloc's defaults (hirl_jax.runtime.tune_malloc)")
+  p.add_argument("--windows", type=int, default=3,
+                 help="timed calls of --iters iterations per case; the best is reported")
   p.add_argument("--case", help=argparse.SUPPRESS)  # internal: one case as JSON, for --rss
   a = p.parse_args()
   if not a.no_tune_malloc:
     tune_malloc()
   if a.case:
     c = json.loads(a.case)
-    print(json.dumps(run_case(c["task"], c["algo"], c["seeds"], a.iters, a.set)))
+    print(json.dumps(run_case(c["task"], c["algo"], c["seeds"], a.iters, a.set, a.windows)))
     return
   algos = a.algo.split(",")
   big, small = matmul_peaks()
@@ -203,13 +213,14 @@ def main():
       for seeds in (int(s) for s in a.seeds.split(",")):
         if a.rss:
           case = json.dumps({"task": task, "algo": algo, "seeds": seeds})
-          cmd = [sys.executable, __file__, "--case", case, "--iters", str(a.iters)]
+          cmd = [sys.executable, __file__, "--case", case, "--iters", str(a.iters),
+                 "--windows", str(a.windows)]
           cmd += ["--no-tune-malloc"] if a.no_tune_malloc else []
           cmd += sum((["--set", s] for s in a.set), [])
           r = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True)
                          .stdout.strip().splitlines()[-1])
         else:
-          r = run_case(task, algo, seeds, a.iters, a.set)
+          r = run_case(task, algo, seeds, a.iters, a.set, a.windows)
         res[algo, seeds] = r
         print(f"{task:10s} {algo:6s} {seeds:5d} {r['sps_per_seed']:16.1f} "
               f"{r['flops'] / 1e9:15.1f} {r['flops'] / big:6.0%} {r['flops'] / small:7.0%} "

@@ -31,12 +31,13 @@ DEFAULT_FLAGS = (
 )
 
 
-def one_case(task, algo, flag, sets, iters, args=(), tunables="") -> dict:
+def one_case(task, algo, flag, sets, iters, args=(), tunables="", prefix=()) -> dict:
   """`train_throughput.py --case` in a fresh process, with XLA flag `flag`, TrainConfig `--set`
-  values `sets`, extra command-line `args` and GLIBC_TUNABLES `tunables` (none if empty): its
-  result dict (sps_per_seed, flops, ...)."""
+  values `sets`, extra command-line `args` and GLIBC_TUNABLES `tunables` (none if empty), the
+  process started through the command `prefix` if given (e.g. `setarch x86_64 -R`): its result
+  dict (sps_per_seed, flops, ...)."""
   case = json.dumps({"task": task, "algo": algo, "seeds": 1})
-  cmd = [sys.executable, os.path.join(os.path.dirname(__file__), "train_throughput.py"),
+  cmd = [*prefix, sys.executable, os.path.join(os.path.dirname(__file__), "train_throughput.py"),
          "--case", case, "--iters", str(iters), *args] + sum((["--set", s] for s in sets), [])
   env = dict(os.environ, XLA_FLAGS=" ".join(f for f in (os.environ.get("XLA_FLAGS", ""), flag) if f))
   if tunables:

@@ -52,3 +52,18 @@ def test_hirls_count_includes_its_student():
   extra = f["hirl"] - f["hiro"]
   assert extra > 0
   assert f["hirl_norelabel"] - f["hiro_norelabel"] == pytest.approx(extra)
+
+
+def test_timed_keeps_every_window_and_reports_the_best():
+  """benchmarks/process_spread.py reads each call's time (`times`), not only the best: one entry
+  per timed call (the warm-up call not among them), threading the donated state through."""
+  seen = []
+
+  def step(x):
+    seen.append(float(x))
+    return x + 1
+
+  times = []
+  best, out = tt.timed(step, jnp.zeros(()), reps=4, donated=True, times=times)
+  assert len(times) == 4 and best == min(times)
+  assert seen == [0.0, 1.0, 2.0, 3.0, 4.0] and float(out) == 5.0
