@@ -1,11 +1,11 @@
 """Is the trainer's speed a property of the process or of the hour? Windows within fresh processes.
 
-    python benchmarks/process_spread.py [--processes 6] [--windows 10] [--task antmaze]
+    python benchmarks/process_spread.py [--rounds 6] [--windows 10] [--task antmaze]
         [--algo hiro] [--iters 20] [--set key=value ...] [--no-aslr]
 
 Readings of the paper schedule at 1 seed have ranged 119-175 env steps/s between fresh
 processes within an hour (docs/results/bench/xla_tunables-2026-12-20-epyc.txt), wider than any
-flag's effect. Each process here is `train_throughput.py --case` timing `--windows` calls of
+flag's effect. Each round starts one fresh process per case; each process here is `train_throughput.py --case` timing `--windows` calls of
 `--iters` training iterations one after another (each call's env steps/s, not only the best).
 If the windows within a process agree and the processes do not, the process's own state (its
 memory layout, where its threads run) sets the speed; if the windows within a process spread
@@ -31,8 +31,7 @@ from xla_flags import one_case, round_args  # noqa: E402
 
 def main():
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-  round_args(p)
-  p.add_argument("--processes", type=int, default=6, help="fresh processes per case")
+  round_args(p, rounds=6)  # a round: one fresh process per case
   p.add_argument("--windows", type=int, default=10, help="timed calls within each process")
   p.add_argument("--no-aslr", action="store_true",
                  help="alternate with processes started with address-space randomisation off")
@@ -41,15 +40,15 @@ def main():
   if a.no_aslr:
     cases["ASLR off (setarch -R)"] = ("setarch", platform.machine(), "-R")
   wins = {c: [] for c in cases}
-  for i in range(a.processes):
+  for i in range(a.rounds):
     for c, prefix in cases.items():
       r = one_case(a.task, a.algo, "", a.set, a.iters, ["--windows", str(a.windows)],
                    prefix=prefix)
-      wins[c].append(r["window_sps"])
       w = r["window_sps"]
+      wins[c].append(w)
       print(f"process {i + 1} {c:22s} median {statistics.median(w):6.1f}  min {min(w):6.1f}  "
             f"max {max(w):6.1f}  windows {' '.join(f'{x:.0f}' for x in w)}", flush=True)
-  print(f"\n{a.task} {a.algo}, 1 seed, {a.processes} processes per case, {a.windows} windows of "
+  print(f"\n{a.task} {a.algo}, 1 seed, {a.rounds} processes per case, {a.windows} windows of "
         f"{a.iters} iterations each")
   print(f"{'case':22s} {'median env steps/s':>18s} {'within (max/min)':>16s} "
         f"{'between (max/min of medians)':>28s}")

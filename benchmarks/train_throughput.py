@@ -86,21 +86,18 @@ def update_flops(tr) -> float:
 
 
 def timed(fn, *args, reps=3, donated=False, times=None):
-  """Best wall time of `reps` calls (each call's time appended to `times` if given). With
+  """Best wall time of `reps` calls; each call's time is appended to `times` if given. With
   `donated`, fn takes and returns the one state, which is threaded through the calls (as the
   runner does), so only one copy is ever alive."""
+  times = [] if times is None else times
   out = jax.block_until_ready(fn(*args))
-  best = float("inf")
   for _ in range(reps):
     if donated:
       args = (out,) + args[1:]
     t = time.perf_counter()
     out = jax.block_until_ready(fn(*args))
-    dt = time.perf_counter() - t
-    best = min(best, dt)
-    if times is not None:
-      times.append(dt)
-  return best, out
+    times.append(time.perf_counter() - t)
+  return min(times[-reps:]), out
 
 
 def matmul_peaks():

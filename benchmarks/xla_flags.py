@@ -44,15 +44,16 @@ def one_case(task, algo, flag, sets, iters, args=(), tunables="", prefix=()) -> 
     env["GLIBC_TUNABLES"] = ":".join(t for t in (os.environ.get("GLIBC_TUNABLES", ""), tunables) if t)
   out = subprocess.run(cmd, capture_output=True, text=True, env=env)
   if out.returncode:
-    raise RuntimeError(f"case {flag!r} {list(args)} failed:\n{out.stderr[-2000:]}")
+    raise RuntimeError(f"case {flag!r} {list(args)} GLIBC_TUNABLES={tunables!r} "
+                       f"prefix={list(prefix)} failed:\n{out.stderr[-2000:]}")
   return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def alternating_rounds(cases: dict, rounds: int, task: str, algo: str, iters: int,
                        title: str, width: int = 72) -> dict:
   """cases: name -> (XLA flag, TrainConfig `--set` values[, extra train_throughput args[,
-  GLIBC_TUNABLES]]), the first being the baseline. Runs `rounds` rounds, each case once per round in a fresh process;
-  prints every round's env steps/s, then per case the median and the median per-round ratio to
+  GLIBC_TUNABLES]]), the first being the baseline. Runs `rounds` rounds, each case once per
+  round in a fresh process; prints every round's env steps/s, then per case the median and the median per-round ratio to
   the baseline. Returns name -> the rounds' result dicts (`one_case`)."""
   runs = {c: [] for c in cases}
   for r in range(rounds):
