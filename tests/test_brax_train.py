@@ -1,5 +1,5 @@
-"""brax's own trainers on this project's tasks: `sac.train` and `ppo.train` on `envs.to_brax`
-of the point maze and of Ant Maze, and `algo=brax_sac` learning the point maze's first goal.
+"""brax's own trainers on this project's tasks: `ppo.train` on `envs.to_brax` of the point maze,
+and `sac.train` through the runner (`algo=brax_sac`) learning the point maze's first goal.
 
 brax's trainers jit their own functions, so `compiler_options` cannot reach them; each test
 runs in a subprocess with `quick.XLA_FLAGS` (XLA's CPU backend optimisation off, as the other
@@ -15,7 +15,6 @@ import sys
 import textwrap
 
 import numpy as np
-import pytest
 
 import quick
 import results
@@ -34,68 +33,57 @@ def _python(code: str, *args: str, timeout: int = 900) -> str:
 
 TRAIN = """
   import json, sys
-  import jax, jax.numpy as jnp, numpy as np
+  import jax, numpy as np
   import run
   run.use_compilation_cache()  # as the runner and the other tests (no help on a clean CI)
   import envs
   from envs import brax_bridge  # noqa: F401  (jax compatibility for brax's trainers)
   from brax.training.agents.ppo import train as ppo
-  from brax.training.agents.sac import train as sac
 
-  task, algos = sys.argv[1], sys.argv[2].split(",")
+  task = sys.argv[1]
   env = envs.to_brax(envs.make(task, episode_length=20))
   eval_env = envs.to_brax(envs.make(task, episode_length=20, mode="eval"))
   n_goals = len(eval_env.env.eval_goal_names)
-  out = {"n_goals": n_goals}
-  for name, train, kw in (
-      ("sac", sac.train, dict(num_envs=4, batch_size=32, min_replay_size=64,
-                              max_replay_size=1024, grad_updates_per_step=1)),
-      ("ppo", ppo.train, dict(num_envs=4, batch_size=4, num_minibatches=2, unroll_length=5,
-                              num_updates_per_batch=1))):
-    if name not in algos:
-      continue
-    evals = []
-    make_policy, params, _ = train(
-        environment=env, num_timesteps=256, episode_length=20, num_evals=2, seed=0,
-        eval_env=eval_env, num_eval_envs=n_goals, wrap_env_fn=envs.brax_wrap,
-        deterministic_eval=True, normalize_observations=True,
-        progress_fn=lambda step, m: evals.append(
-            (int(step), {k: float(np.asarray(v)) for k, v in m.items()})), **kw)
-    state = jax.jit(eval_env.reset)(jax.random.PRNGKey(1))
-    action = make_policy(params, deterministic=True)(state.obs, jax.random.PRNGKey(2))[0]
-    out[name] = {"evals": evals, "action": np.asarray(action).tolist(),
-                 "obs_size": env.observation_size, "action_size": env.action_size}
-  print("RESULT" + json.dumps(out))
+  evals = []
+  make_policy, params, _ = ppo.train(
+      environment=env, num_timesteps=256, episode_length=20, num_evals=2, seed=0,
+      eval_env=eval_env, num_eval_envs=n_goals, wrap_env_fn=envs.brax_wrap,
+      deterministic_eval=True, normalize_observations=True, num_envs=4, batch_size=4,
+      num_minibatches=2, unroll_length=5, num_updates_per_batch=1,
+      progress_fn=lambda step, m: evals.append(
+          (int(step), {k: float(np.asarray(v)) for k, v in m.items()})))
+  state = jax.jit(eval_env.reset)(jax.random.PRNGKey(1))
+  action = make_policy(params, deterministic=True)(state.obs, jax.random.PRNGKey(2))[0]
+  print("RESULT" + json.dumps({"n_goals": n_goals, "evals": evals, "action_size": env.action_size,
+                               "action": np.asarray(action).tolist()}))
 """
 
 
-# Each trainer once: SAC on Ant Maze (the MJX ant through the adapter, brax's wrappers and its
-# replay), PPO on the point maze. The adapter and wrappers (envs/brax_bridge.py) are one code path
-# for every task, so PPO on the ant as well (~115 s alone, docs/ci-profile.md, session 24)
-# exercised nothing the two cases miss.
-@pytest.mark.parametrize("task,algos", [("antmaze", "sac"), ("pointmaze", "ppo")])
-def test_brax_trainers_run_on_the_adapted_task(task, algos):
-  """A tiny budget of each trainer (256 env steps, 20-step episodes): brax's training loop,
+# PPO on the point maze here; SAC runs in the learning test below, through the runner. The adapter
+# and brax's wrappers (envs/brax_bridge.py) are one code path for every task, and the MJX ants'
+# steps are tested in test_envs.py and test_faithful.py, so a trainer on the ant exercises
+# nothing these miss and compiles the ant step again in each of brax's programs: PPO on Ant Maze
+# went in session 24 (~115 s alone), SAC on Ant Maze in session 33 (212 s of a two-worker CI
+# run; docs/ci-profile.md).
+def test_brax_ppo_runs_on_the_adapted_point_maze():
+  """A tiny budget of brax's `ppo.train` (256 env steps, 20-step episodes): its training loop,
   its evaluator on the eval env (one episode per eval goal) and its policy all run on
-  `envs.to_brax(task)`, and every metric they report is finite. (SAC on the point maze runs
-  in the learning test below, through the runner.)"""
-  out = json.loads(_python(TRAIN, task, algos).split("RESULT", 1)[1])
-  for name in algos.split(","):
-    r = out[name]
-    steps = [s for s, _ in r["evals"]]
-    assert steps[0] == 0 and len(steps) == 2 and steps[1] >= 256, (name, steps)
-    m = r["evals"][1][1]
-    assert all(np.isfinite(v) for v in m.values()), (name, m)
-    losses = [k for k in m if k.startswith("training/") and k.endswith("loss")]
-    assert len(losses) >= 3, (name, sorted(m))  # sac: actor, critic, alpha; ppo: total, ...
-    for i in range(out["n_goals"]):  # the adapter's per-goal eval metrics reach brax's evaluator
-      for c in ("success", "final_distance"):
-        assert f"eval/episode_{c}_{i}" in m, (name, c, i, sorted(m))
-    # the task's reward (minus the distance to the goal) is what brax's evaluator summed
-    assert -1e4 < m["eval/episode_reward"] < 0, (name, m["eval/episode_reward"])
-    assert 0 < m["eval/episode_final_distance_0"] * out["n_goals"] < 40, (name, m)
-    a = np.asarray(r["action"])
-    assert a.shape == (r["action_size"],) and np.isfinite(a).all() and (np.abs(a) <= 1).all()
+  `envs.to_brax(envs.make("pointmaze"))`, and every metric they report is finite."""
+  r = json.loads(_python(TRAIN, "pointmaze").split("RESULT", 1)[1])
+  steps = [s for s, _ in r["evals"]]
+  assert steps[0] == 0 and len(steps) == 2 and steps[1] >= 256, steps
+  m = r["evals"][1][1]
+  assert all(np.isfinite(v) for v in m.values()), m
+  losses = [k for k in m if k.startswith("training/") and k.endswith("loss")]
+  assert len(losses) >= 3, sorted(m)  # total, policy, value, entropy
+  for i in range(r["n_goals"]):  # the adapter's per-goal eval metrics reach brax's evaluator
+    for c in ("success", "final_distance"):
+      assert f"eval/episode_{c}_{i}" in m, (c, i, sorted(m))
+  # the task's reward (minus the distance to the goal) is what brax's evaluator summed
+  assert -1e4 < m["eval/episode_reward"] < 0, m["eval/episode_reward"]
+  assert 0 < m["eval/episode_final_distance_0"] * r["n_goals"] < 40, m
+  a = np.asarray(r["action"])
+  assert a.shape == (r["action_size"],) and np.isfinite(a).all() and (np.abs(a) <= 1).all()
 
 
 LEARN = """
