@@ -44,20 +44,23 @@ def main(argv=None):
                  help="comma list; 0 means hirl_jax.train.QUICK_COMPILE (level 0, no fusion "
                       "emitters)")
   a = p.parse_args(argv)
-  levels = [int(x) for x in a.levels.split(",")]
-  bad = [x for x in levels if x not in (0, 1, 2, 3)]
+  levels = a.levels.split(",")
+  bad = [x for x in levels if x not in ("0", "1", "2", "3")]
   if bad:
     p.error(f"--levels: {bad} not allowed; allowed: 0, 1, 2, 3")
+  levels = [int(x) for x in levels]
 
   import jax
   import numpy as np
   import run
   jax.config.update("jax_enable_compilation_cache", False)  # every level compiles
   env, trainer, hyper, _ = run.build(run.compose(a.set))
+  if a.goal not in env.eval_goal_names:
+    p.error(f"--goal {a.goal!r}: allowed for this env: {', '.join(env.eval_goal_names)}")
+  g = env.eval_goal_names.index(a.goal)
   keys = jax.random.split(jax.random.PRNGKey(0), a.seeds)
   fn = jax.vmap(trainer.train, in_axes=(0, None))
   lowered = jax.jit(fn).lower(keys, hyper)
-  g = env.eval_goal_names.index(a.goal)
   print(f"{' '.join(a.set)}, {a.seeds} seed(s), {jax.devices()[0].device_kind}")
   print(f"{'level':>5s} {'compile s':>9s} {'run s':>7s} {'sum s':>7s} {'ratio':>6s}  "
         f"success at {a.goal} (seeds x evaluations)")
