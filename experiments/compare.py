@@ -7,8 +7,10 @@ Each OUT is a folder run.py wrote. Writes <out>/learning_curves.png and <out>/be
 and prints final and best success (mean, IQM, 95 % CI across seeds) per run and eval goal, and
 the time to success: how many seeds reached success >= 0.8 at some evaluation, and the median
 env steps and wall-clock minutes (the run's `seconds` column, compile included) of their first
-such evaluation, beside the run's clock (`results.clock_seeds`: how many seeds shared that
-clock; minutes compare only between runs with the same one). With two or more runs it then prints, per eval goal, each other run against the
+such evaluation, then the same medians over all seeds, those that never got there counting as
+last (`time_to_success_all`: the figure to hold a target against), beside the run's clock
+(`results.clock_seeds`: how many seeds shared that clock; minutes compare only between runs
+with the same one). With two or more runs it then prints, per eval goal, each other run against the
 first: the difference in IQM final and best success (first minus other) with a bootstrap 95 %
 CI and the Mann-Whitney U test's p-value across seeds, and the time to success compared by a
 rank test (`results.time_to_success_difference`: seeds that never reached 0.8 rank last, both
@@ -69,6 +71,29 @@ def time_to_success(summary, goal) -> tuple[int, str, str]:
   med = lambda v: float(np.median(v))
   return (len(steps), f"{med(steps):.0f}" if steps else "-",
           f"{med(secs) / 60:.1f}" if secs else "-")
+
+
+def time_to_success_all(summary, goal) -> tuple[str, str]:
+  """(median steps, median minutes) over all of a run's seeds for one eval goal, a seed that
+  never reached the threshold counting as later than any that did: 'never' where the median
+  falls on such a seed (half or more of the seeds never got there), '-' where the run predates
+  the `seconds` column. Where every seed reached it this is time_to_success's median; where
+  some did not, that one (over the seeds that got there) is the flattering figure and this the
+  one to hold a target against."""
+  first = summary.get("first_success", {}).get(goal, {"steps": [], "seconds": []})
+
+  def med(values, scale, fmt):
+    if not values:
+      return "-"
+    v = np.sort(np.array([np.inf if x is None else x / scale for x in values], dtype=float))
+    n = len(v)
+    m = v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
+    return "never" if np.isinf(m) else fmt.format(m)
+
+  reached = [s is not None for s in first["steps"]]
+  clocked = all(t is not None for t, r in zip(first["seconds"], reached) if r)
+  return (med(first["steps"], 1, "{:.0f}"),
+          med(first["seconds"], 60, "{:.1f}") if clocked else "-")
 
 
 def _print_tails(labels, summaries, tails, k, w) -> None:
@@ -156,17 +181,21 @@ def main(argv):
   results.plot_learning_curves(list(zip(labels, rows)), os.path.join(a.out, "learning_curves.png"))
   results.plot_best_final(list(zip(labels, summaries)), os.path.join(a.out, "best_final.png"))
   print(f"{'run':{w}s} {'goal':8s} {'steps':>8s} {'seeds':>5s} {'final mean':>10s} {'IQM':>5s} "
-        f"{'95% CI':>11s} {'best mean':>9s} {'reached':>7s} {'steps to':>9s} {'min to':>7s} {'clock':>5s}")
+        f"{'95% CI':>11s} {'best mean':>9s} {'reached':>7s} {'steps to':>9s} {'min to':>7s} {'all: steps':>10s} {'min':>6s} {'clock':>5s}")
   for label, s, clock in zip(labels, summaries, clocks):
     for g in s["final_success"]:
       f, b = s["stats"]["final_success"][g], s["stats"]["best_success"][g]
       n, steps, minutes = time_to_success(s, g)
+      all_steps, all_minutes = time_to_success_all(s, g)
       print(f"{label:{w}s} {g:8s} {s['step']:8d} {s['seeds']:5d} {f['mean']:10.2f} "
             f"{f['iqm']:5.2f} {f['ci95'][0]:5.2f}-{f['ci95'][1]:4.2f} {b['mean']:9.2f} "
             f"{str(n) + '/' + str(s['seeds']):>7s} {steps:>9s} {minutes:>7s} "
+            f"{all_steps:>10s} {all_minutes:>6s} "
             f"{'?' if clock is None else str(clock):>5s}")
   print("reached: seeds with success >= 0.8 at some evaluation; steps to, min to: the median "
         "over those seeds of the first such evaluation's env steps and wall-clock minutes; "
+        "all: steps, min: the same medians over all seeds, a seed that never reached it counting "
+        "as last ('never': half or more of the seeds never did); "
         "clock: how many seeds ran at once on the clock behind min to (1: a seed on its own, "
         "e.g. a seed process of workers=N on its own core; N: N seeds vmapped in one program; "
         "?: a pool of runs with different clocks, or one made before pools recorded them)")

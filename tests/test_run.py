@@ -116,6 +116,16 @@ def test_first_success_on_known_rows():
                "b": {"steps": [None, 2], "seconds": [None, None]}}
   n, steps, minutes = compare.time_to_success({"first_success": f}, "a")
   assert (n, steps, minutes) == (2, "2", "0.2")  # median of 1, 2 steps; of 10, 20 s = 0.25 min
+  assert compare.time_to_success_all({"first_success": f}, "a") == ("2", "0.2")  # all reached
+  assert compare.time_to_success({"first_success": f}, "b")[:2] == (1, "2")
+  assert compare.time_to_success_all({"first_success": f}, "b") == ("never", "-")  # 1 of 2; no clock
+  three = {"g": {"steps": [100, None, 300], "seconds": [60.0, None, 180.0]}}
+  assert compare.time_to_success({"first_success": three}, "g") == (2, "200", "2.0")
+  assert compare.time_to_success_all({"first_success": three}, "g") == ("300", "3.0")  # never last
+  four = {"g": {"steps": [400, None, 100, 200], "seconds": [240.0, None, 60.0, 120.0]}}
+  assert compare.time_to_success_all({"first_success": four}, "g") == ("300", "3.0")  # 200, 400
+  two_of_four = {"g": {"steps": [None, 100, None, 200], "seconds": [None, 60.0, None, 120.0]}}
+  assert compare.time_to_success_all({"first_success": two_of_four}, "g") == ("never", "never")
 
 
 def test_compare_names_its_figures_from_the_repository_root(tmp_path):
