@@ -82,18 +82,18 @@ def time_to_success_all(summary, goal) -> tuple[str, str]:
   one to hold a target against."""
   first = summary.get("first_success", {}).get(goal, {"steps": [], "seconds": []})
 
-  def med(values, scale, fmt):
+  def med(values, fmt):  # never-reached seeds rank last, as in results.time_to_success_difference
     if not values:
       return "-"
-    v = np.sort(np.array([np.inf if x is None else x / scale for x in values], dtype=float))
+    v = np.sort(results.censored_times(values, np.inf))
     n = len(v)
     m = v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
     return "never" if np.isinf(m) else fmt.format(m)
 
   reached = [s is not None for s in first["steps"]]
   clocked = all(t is not None for t, r in zip(first["seconds"], reached) if r)
-  return (med(first["steps"], 1, "{:.0f}"),
-          med(first["seconds"], 60, "{:.1f}") if clocked else "-")
+  minutes = [None if t is None else t / 60 for t in first["seconds"]]
+  return med(first["steps"], "{:.0f}"), med(minutes, "{:.1f}") if clocked else "-"
 
 
 def _print_tails(labels, summaries, tails, k, w) -> None:
