@@ -641,9 +641,20 @@ class Trainer:
   def evaluate(self, st: TrainState, key: jax.Array) -> dict:
     """`eval_episodes` noise-free episodes per eval goal. Per goal: success at the final step,
     success at any step, and the mean return."""
+    n_goals, n_ep = self.env.eval_goals.shape[0], self.cfg.eval_episodes
+    es, ret, anyok, _ = self.eval_rollout(st, key, n_ep)
+    per_goal = lambda x: x.reshape(n_goals, n_ep).astype(jnp.float32).mean(1)
+    return {"success": per_goal(es.info["success"]), "any_success": per_goal(anyok),
+            "return": per_goal(ret), "final_distance": per_goal(es.info["distance"])}
+
+  def eval_rollout(self, st: TrainState, key: jax.Array, n_ep: int, record=None):
+    """The evaluation's episodes: `n_ep` noise-free episodes per eval goal (goal-major), the
+    high level alone choosing every subgoal. Returns the final env states, each episode's
+    return and whether it succeeded at any step, and `record(env_state)` after every env step
+    stacked on a leading time axis (None without `record`; experiments/endings.py)."""
     env, cfg = self.env, self.cfg
     goals = env.eval_goals
-    n_goals, n_ep = goals.shape[0], cfg.eval_episodes
+    n_goals = goals.shape[0]
     es = jax.vmap(self._reset)(jax.random.split(key, n_goals * n_ep), jnp.repeat(goals, n_ep, 0))
     length = env.config.episode_length
 
@@ -657,17 +668,18 @@ class Trainer:
         obs_in = es.obs if cfg.hierarchical else self._flat_obs(es)
         es2 = jax.vmap(env.step)(es, self._low_action(st, obs_in, g, None, False, False))
         g2 = hiro.goal_transition(es.obs, g, es2.obs, self.dims) if cfg.hierarchical else g
-        return (es2, g2, ret + es2.reward, anyok | es2.info["success"]), None
+        return (es2, g2, ret + es2.reward, anyok | es2.info["success"]), (
+            None if record is None else record(es2))
 
-      (es, _, ret, anyok), _ = jax.lax.scan(step, (es, g, ret, anyok), None, cfg.c)
-      return (es, ret, anyok), None
+      (es, _, ret, anyok), rec = jax.lax.scan(step, (es, g, ret, anyok), None, cfg.c)
+      return (es, ret, anyok), rec
 
     zeros = jnp.zeros(n_goals * n_ep)
-    (es, ret, anyok), _ = jax.lax.scan(seg, (es, zeros, zeros.astype(bool)), None,
-                                       length // cfg.c)
-    per_goal = lambda x: x.reshape(n_goals, n_ep).astype(jnp.float32).mean(1)
-    return {"success": per_goal(es.info["success"]), "any_success": per_goal(anyok),
-            "return": per_goal(ret), "final_distance": per_goal(es.info["distance"])}
+    (es, ret, anyok), rec = jax.lax.scan(seg, (es, zeros, zeros.astype(bool)), None,
+                                         length // cfg.c)
+    if record is not None:  # (segments, c, ...) -> (env steps, ...)
+      rec = jax.tree.map(lambda x: x.reshape((x.shape[0] * x.shape[1],) + x.shape[2:]), rec)
+    return es, ret, anyok, rec
 
   # Blocks and the whole run -----------------------------------------------------------------
   def block(self, st: TrainState, block_idx: jax.Array) -> tuple[TrainState, dict]:

@@ -959,6 +959,53 @@ def test_merge_probe_evaluates_the_high_level_merged_with_its_student(tiny_run, 
     assert words in capsys.readouterr().err
 
 
+def test_endings_sorts_the_evaluation_episodes(tiny_run, capsys):
+  """experiments/endings.py: its episodes are the run's own evaluation (Trainer.evaluate's
+  success and any-step success under the same key and episode count), each sorted into one
+  kind; the torso's up component and the kinds on known cases; main refuses bad values."""
+  import jax
+
+  import endings
+  from hirl_jax.runs import load_state
+  env, trainer, state, ck = load_state(str(tiny_run))
+  n_ep = trainer.cfg.eval_episodes
+  for seed in (0, 1):
+    got = endings.endings(str(tiny_run), seed=seed, episodes=n_ep, key=5)
+    assert got["checkpoint"] == ck
+    want = jax.jit(trainer.evaluate)(jax.tree.map(lambda x: x[seed], state),
+                                     jax.random.PRNGKey(5))
+    for i, name in enumerate(env.eval_goal_names):
+      r = got[name]
+      assert r["kind"].shape == (n_ep,) and r["final_xy"].shape == (n_ep, 2)
+      assert np.mean(r["kind"] == 0) == pytest.approx(float(want["success"][i]))
+      assert np.mean(r["kind"] <= 1) == pytest.approx(float(want["any_success"][i]))
+      assert np.mean(r["final_distance"]) == pytest.approx(float(want["final_distance"][i]),
+                                                           rel=1e-5)
+      assert not (r["kind"] == 2).any()  # the point mass has no torso to land on
+      np.testing.assert_array_equal(r["first"] > 0, r["kind"] <= 1)
+  # upright, on its back, on its side; rotations about x by 0, pi and pi/2
+  np.testing.assert_allclose(endings.torso_up([[1, 0, 0, 0], [0, 1, 0, 0],
+                                               [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]]),
+                             [1, -1, 0], atol=1e-12)
+  dist = np.array([[9.0, 4.0, 9.0, 9.0, 9.0],   # env step 1
+                   [3.0, 8.0, 9.0, 9.0, 9.0]])  # env step 2 (the last)
+  kinds = endings.classify(dist[-1] < 5, dist, np.array([1.0, -1.0, -0.5, 0.9, -1.0]), 5.0)
+  np.testing.assert_array_equal(kinds, [0, 1, 2, 3, 2])
+  np.testing.assert_array_equal(endings.classify(dist[-1] < 5, dist, None, 5.0), [0, 1, 3, 3, 3])
+  capsys.readouterr()
+  assert endings.main([str(tiny_run), "--seed", "1", "--episodes", str(n_ep), "--key", "5"]) == 0
+  text = capsys.readouterr().out
+  r = endings.endings(str(tiny_run), seed=1, episodes=n_ep, key=5)["16,0"]
+  assert f"goal (16,0): success {np.mean(r['kind'] == 0):.2f} of {n_ep} episodes" in text
+  for argv, words in (([str(tiny_run), "--seed", "2"], "--seed 2: "),
+                      ([str(tiny_run / "nothing")], "nothing")):
+    assert endings.main(argv) == 2
+    assert words in capsys.readouterr().err
+  with pytest.raises(SystemExit):
+    endings.main([str(tiny_run), "--episodes", "0"])
+  assert "--episodes 0: allowed: an int >= 1" in capsys.readouterr().err
+
+
 def test_keep_every_keeps_those_checkpoints_beside_the_newest(tmp_path):
   """keep_checkpoints=1 keep_every=2 on 3 evaluation blocks: checkpoint 1 is deleted, 2 (a
   multiple of 2) and 3 (the newest) stay."""

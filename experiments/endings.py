@@ -1,0 +1,131 @@
+"""How a checkpoint's evaluation episodes end: which failures never got there, which got there
+and left, and which ended with the ant on its back.
+
+    python experiments/endings.py OUT [--step K] [--seed S] [--episodes N] [--key K] [--xy]
+
+Loads checkpoint K of a run folder (run.py's index: evaluation blocks; default the last) and
+runs the run's own evaluation (`Trainer.eval_rollout`: noise-free episodes per eval goal, the
+high level choosing every subgoal) with --episodes per goal (default 50, SPEC's count), under
+PRNGKey(--key). Each episode is one of:
+
+  success          within the success radius at the last step (the evaluation's success)
+  reached, left    within it at some step, not at the last
+  on its back      never within it, the ant's torso upside down at the last step (its body
+                   z-axis pointing below the horizontal; ant tasks only)
+  never reached    never within it, upright (or not an ant)
+
+Prints, per eval goal, the count of each with its median final distance and mean final (x, y),
+and the median step at which successful episodes first got within the radius; --xy also lists
+the failed episodes' final (x, y). A flipped ant cannot right itself and no episode ends
+early (SPEC §1), so an episode whose ant flips is lost from there on.
+"""
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+KINDS = ("success", "reached, left", "on its back", "never reached")
+
+
+def torso_up(quat) -> np.ndarray:
+  """The world-z component of the body z-axis of unit quaternions (..., 4) in MuJoCo's (w, x, y,
+  z) order: 1 upright, -1 upside down."""
+  q = np.asarray(quat, dtype=np.float64)
+  return 1.0 - 2.0 * (q[..., 1] ** 2 + q[..., 2] ** 2)
+
+
+def classify(success, distance, up, radius) -> np.ndarray:
+  """Each episode's index into KINDS. success (N,) bool at the last step; distance (T, N) after
+  every env step; up (N,) the torso's up component at the last step, or None (not an ant)."""
+  success = np.asarray(success, bool)
+  reached = (np.asarray(distance) < radius).any(0)
+  back = np.zeros_like(success) if up is None else np.asarray(up) < 0
+  return np.where(success, 0, np.where(reached, 1, np.where(back, 2, 3)))
+
+
+def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0) -> dict:
+  """{goal name: {"kind": (N,) KINDS indices, "final_distance": (N,), "final_xy": (N, 2),
+  "first": (N,) first env step within the radius (-1: never)}} for `seed` at checkpoint `step`
+  of run folder `out`, and the checkpoint under "checkpoint"."""
+  import jax
+
+  from hirl_jax.runs import load_state, read_config
+
+  if read_config(out).get("workers", 1) > 1:  # a workers=N run: seed i is its own run
+    out, seed = os.path.join(out, f"seed-{seed}"), 0
+  env, trainer, state, ck = load_state(out, step)
+  n = jax.tree.leaves(state)[0].shape[0]
+  if not 0 <= seed < n:
+    raise ValueError(f"--seed {seed}: {out} holds seeds 0..{n - 1}")
+  st = jax.tree.map(lambda x: x[seed], state)
+  ant = env.task.robot == "ant"
+
+  def record(es):
+    return {"distance": es.info["distance"], "xy": es.data.qpos[:, :2],
+            "quat": es.data.qpos[:, 3:7] if ant else es.data.qpos[:, :0]}
+
+  roll = jax.jit(lambda st, k: trainer.eval_rollout(st, k, episodes, record))
+  es, _, _, rec = jax.device_get(roll(st, jax.random.PRNGKey(key)))
+  radius = env.config.success_radius
+  result = {"checkpoint": ck}
+  for i, name in enumerate(env.eval_goal_names):
+    sl = slice(i * episodes, (i + 1) * episodes)
+    dist = rec["distance"][:, sl]
+    up = torso_up(rec["quat"][-1, sl]) if ant else None
+    within = dist < radius
+    result[name] = {"kind": classify(es.info["success"][sl], dist, up, radius),
+                    "final_distance": dist[-1], "final_xy": rec["xy"][-1, sl],
+                    "first": np.where(within.any(0), within.argmax(0) + 1, -1)}
+  return result
+
+
+def report(res: dict, show_xy: bool = False) -> str:
+  lines = []
+  for name, r in res.items():
+    if name == "checkpoint":
+      continue
+    kind, n = r["kind"], len(r["kind"])
+    first = r["first"][kind == 0]
+    lines.append(f"goal ({name}): success {np.mean(kind == 0):.2f} of {n} episodes; successes "
+                 f"first within the radius at env step {np.median(first):.0f} (median)"
+                 if first.size else f"goal ({name}): success 0.00 of {n} episodes")
+    for k, label in enumerate(KINDS):
+      m = kind == k
+      if m.any():
+        xy = r["final_xy"][m].mean(0)
+        lines.append(f"  {label:14s} {m.sum():4d}  final distance {np.median(r['final_distance'][m]):5.1f}"
+                     f" (median)  final (x, y) ({xy[0]:5.1f}, {xy[1]:5.1f}) (mean)")
+    if show_xy and (kind != 0).any():
+      lines.append("  failed episodes end at " + " ".join(
+          f"({x:.1f}, {y:.1f})" for x, y in r["final_xy"][kind != 0]))
+  return "\n".join(lines)
+
+
+def main(argv):
+  p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  p.add_argument("out")
+  p.add_argument("--step", type=int, default=None, help="checkpoint index (default: the last)")
+  p.add_argument("--seed", type=int, default=0)
+  p.add_argument("--episodes", type=int, default=50, help="per eval goal")
+  p.add_argument("--key", type=int, default=0)
+  p.add_argument("--xy", action="store_true", help="list the failed episodes' final (x, y)")
+  a = p.parse_args(argv)
+  if a.episodes < 1:
+    p.error(f"--episodes {a.episodes}: allowed: an int >= 1")
+  try:
+    res = endings(a.out, a.step, a.seed, a.episodes, a.key)
+  except ValueError as e:
+    print(f"endings.py: {e}", file=sys.stderr)
+    return 2
+  print(f"{a.out}, checkpoint {res['checkpoint']}, seed {a.seed}, {a.episodes} episodes per goal, "
+        f"key {a.key}")
+  print(report(res, a.xy))
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(main(sys.argv[1:]))
