@@ -2,11 +2,16 @@
 and left, and which ended with the ant on its back.
 
     python experiments/endings.py OUT [--step K] [--seed S] [--episodes N] [--key K] [--xy]
+        [--physics run|reference|c]
 
 Loads checkpoint K of a run folder (run.py's index: evaluation blocks; default the last) and
 runs the run's own evaluation (`Trainer.eval_rollout`: noise-free episodes per eval goal, the
 high level choosing every subgoal) with --episodes per goal (default 50, SPEC's count), under
-PRNGKey(--key). Each episode is one of:
+PRNGKey(--key). `--physics reference` runs the same episodes (the same starts, the same
+policy, one control step at a time through `Trainer.policy_step`) in MuJoCo C with SPEC's
+reference physics (envs/reference.py: HIRO's layout, RK4 at 0.02 s, every geom colliding), and
+`--physics c` in MuJoCo C with the run's own model (its MJX physics settings), so a policy
+trained on the MJX model can be read under the physics it stands for. Each episode is one of:
 
   success          within the success radius at the last step (the evaluation's success)
   reached, left    within it at some step, not at the last
@@ -47,10 +52,60 @@ def classify(success, distance, up, radius) -> np.ndarray:
   return np.where(success, 0, np.where(reached, 1, np.where(back, 2, 3)))
 
 
-def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0) -> dict:
+PHYSICS = ("run", "reference", "c")
+
+
+def c_obs(env, data, t: int) -> np.ndarray:
+  """The env's observation (SPEC §1.2, `MazeEnv._obs`) from MuJoCo C data after t steps."""
+  return np.concatenate([data.qpos[: env._robot_nq], data.qvel[: env._robot_nv],
+                         [0.001 * t]]).astype(np.float32)
+
+
+def rollout_c(env, trainer, st, model, starts, goals, record):
+  """Episodes from `starts` (the env's reset states, batched) towards `goals` (N, goal size),
+  stepped in MuJoCo C with `model`, the noise-free policy acting through `trainer.policy_step`
+  for every episode at once; returns success at the last step (N,) and `record(qpos, distance)`
+  with the observation ("obs", the policy's next input) after every env step, stacked on a
+  leading time axis."""
+  import jax
+  import jax.numpy as jnp
+  import mujoco
+
+  n = goals.shape[0]
+  skip = round(env.dt / model.opt.timestep)
+  qpos, qvel = np.asarray(starts.data.qpos, np.float64), np.asarray(starts.data.qvel, np.float64)
+  datas = []
+  for i in range(n):
+    d = mujoco.MjData(model)
+    d.qpos[:], d.qvel[:] = qpos[i], qvel[i]
+    mujoco.mj_forward(model, d)
+    datas.append(d)
+  act = jax.jit(jax.vmap(lambda c, o, g: trainer.policy_step(st, c, o, g)))
+  carry = jax.vmap(lambda _: trainer.policy_init())(jnp.arange(n))
+  lo, hi = np.asarray(env.action_low, np.float64), np.asarray(env.action_high, np.float64)
+  dims, radius = env.task.goal_dims, env.config.success_radius
+  goals = np.asarray(goals, np.float64)
+  rec, obs = [], np.stack([c_obs(env, d, 0) for d in datas])
+  for t in range(env.config.episode_length):
+    a, carry = act(carry, jnp.asarray(obs), jnp.asarray(goals, jnp.float32))
+    a = np.clip(np.asarray(a, np.float64), lo, hi)
+    for d, ai in zip(datas, a):
+      d.ctrl[:] = ai
+      mujoco.mj_step(model, d, nstep=skip)
+    q = np.stack([d.qpos.copy() for d in datas])
+    obs = np.stack([c_obs(env, d, t + 1) for d in datas])
+    rec.append({**record(q, np.linalg.norm(q[:, :dims] - goals, axis=1)), "obs": obs})
+  rec = {k: np.stack([r[k] for r in rec]) for k in rec[0]}
+  return rec["distance"][-1] < radius, rec
+
+
+def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0,
+            physics: str = "run") -> dict:
   """{goal name: {"kind": (N,) KINDS indices, "final_distance": (N,), "final_xy": (N, 2),
   "first": (N,) first env step within the radius (-1: never)}} for `seed` at checkpoint `step`
-  of run folder `out`, and the checkpoint under "checkpoint"."""
+  of run folder `out` under `physics` (PHYSICS), and the checkpoint under "checkpoint"."""
+  if physics not in PHYSICS:
+    raise ValueError(f"--physics {physics}: allowed: {', '.join(PHYSICS)}")
   import jax
 
   from hirl_jax.runs import load_state, read_config
@@ -64,12 +119,22 @@ def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0
   st = jax.tree.map(lambda x: x[seed], state)
   ant = env.task.robot == "ant"
 
-  def record(es):
-    return {"distance": es.info["distance"], "xy": es.data.qpos[:, :2],
-            "quat": es.data.qpos[:, 3:7] if ant else es.data.qpos[:, :0]}
+  record = lambda qpos, dist: {"distance": dist, "xy": qpos[:, :2],  # noqa: E731
+                                "quat": qpos[:, 3:7] if ant else qpos[:, :0]}
+  if physics == "run":
+    roll = jax.jit(lambda st, k: trainer.eval_rollout(
+        st, k, episodes, lambda es: record(es.data.qpos, es.info["distance"])))
+    es, _, _, rec = jax.device_get(roll(st, jax.random.PRNGKey(key)))
+    success = es.info["success"]
+  else:  # the same starts as eval_rollout's: its keys, its goals
+    import jax.numpy as jnp
 
-  roll = jax.jit(lambda st, k: trainer.eval_rollout(st, k, episodes, record))
-  es, _, _, rec = jax.device_get(roll(st, jax.random.PRNGKey(key)))
+    from envs.reference import reference_model
+    goals = jnp.repeat(env.eval_goals, episodes, 0)
+    starts = jax.jit(jax.vmap(trainer._reset))(
+        jax.random.split(jax.random.PRNGKey(key), goals.shape[0]), goals)
+    model = reference_model(env) if physics == "reference" else env.mj_model
+    success, rec = rollout_c(env, trainer, st, model, starts, np.asarray(goals), record)
   radius = env.config.success_radius
   result = {"checkpoint": ck}
   for i, name in enumerate(env.eval_goal_names):
@@ -77,7 +142,7 @@ def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0
     dist = rec["distance"][:, sl]
     up = torso_up(rec["quat"][-1, sl]) if ant else None
     within = dist < radius
-    result[name] = {"kind": classify(es.info["success"][sl], dist, up, radius),
+    result[name] = {"kind": classify(success[sl], dist, up, radius),
                     "final_distance": dist[-1], "final_xy": rec["xy"][-1, sl],
                     "first": np.where(within.any(0), within.argmax(0) + 1, -1)}
   return result
@@ -113,16 +178,19 @@ def main(argv):
   p.add_argument("--episodes", type=int, default=50, help="per eval goal")
   p.add_argument("--key", type=int, default=0)
   p.add_argument("--xy", action="store_true", help="list the failed episodes' final (x, y)")
+  p.add_argument("--physics", default="run", choices=PHYSICS,
+                 help="run: the run's MJX env; reference: MuJoCo C, SPEC's physics; c: MuJoCo C, "
+                      "the run's model")
   a = p.parse_args(argv)
   if a.episodes < 1:
     p.error(f"--episodes {a.episodes}: allowed: an int >= 1")
   try:
-    res = endings(a.out, a.step, a.seed, a.episodes, a.key)
+    res = endings(a.out, a.step, a.seed, a.episodes, a.key, a.physics)
   except ValueError as e:
     print(f"endings.py: {e}", file=sys.stderr)
     return 2
   print(f"{a.out}, checkpoint {res['checkpoint']}, seed {a.seed}, {a.episodes} episodes per goal, "
-        f"key {a.key}")
+        f"key {a.key}, physics {a.physics}")
   print(report(res, a.xy))
   return 0
 

@@ -1004,6 +1004,8 @@ def test_endings_sorts_the_evaluation_episodes(tiny_run, capsys):
   with pytest.raises(SystemExit):
     endings.main([str(tiny_run), "--episodes", "0"])
   assert "--episodes 0: allowed: an int >= 1" in capsys.readouterr().err
+  with pytest.raises(ValueError, match="--physics mjx: allowed: run, reference, c"):
+    endings.endings(str(tiny_run), physics="mjx")
 
 
 def test_keep_every_keeps_those_checkpoints_beside_the_newest(tmp_path):
