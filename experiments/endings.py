@@ -2,7 +2,7 @@
 and left, and which ended with the ant on its back.
 
     python experiments/endings.py OUT [--step K] [--seed S] [--episodes N] [--key K] [--xy]
-        [--physics run|reference|c]
+        [--physics run|reference|c] [--integrator Euler|RK4]
 
 Loads checkpoint K of a run folder (run.py's index: evaluation blocks; default the last) and
 runs the run's own evaluation (`Trainer.eval_rollout`: noise-free episodes per eval goal, the
@@ -11,7 +11,8 @@ PRNGKey(--key). `--physics reference` runs the same episodes (the same starts, t
 policy, one control step at a time through `Trainer.policy_step`) in MuJoCo C with SPEC's
 reference physics (envs/reference.py: HIRO's layout, RK4 at 0.02 s, every geom colliding), and
 `--physics c` in MuJoCo C with the run's own model (its MJX physics settings), so a policy
-trained on the MJX model can be read under the physics it stands for. Each episode is one of:
+trained on the MJX model can be read under the physics it stands for; `--integrator` swaps the
+C model's integrator (Euler or RK4) and keeps the rest of it. Each episode is one of:
 
   success          within the success radius at the last step (the evaluation's success)
   reached, left    within it at some step, not at the last
@@ -26,6 +27,7 @@ early (SPEC §1), so an episode whose ant flips is lost from there on.
 """
 
 import argparse
+import copy
 import os
 import sys
 
@@ -99,13 +101,20 @@ def rollout_c(env, trainer, st, model, starts, goals, record):
   return rec["distance"][-1] < radius, rec
 
 
+INTEGRATORS = ("Euler", "RK4")
+
+
 def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0,
-            physics: str = "run") -> dict:
+            physics: str = "run", integrator: str | None = None) -> dict:
   """{goal name: {"kind": (N,) KINDS indices, "final_distance": (N,), "final_xy": (N, 2),
   "first": (N,) first env step within the radius (-1: never)}} for `seed` at checkpoint `step`
-  of run folder `out` under `physics` (PHYSICS), and the checkpoint under "checkpoint"."""
+  of run folder `out` under `physics` (PHYSICS; a C model with `integrator`, INTEGRATORS, if
+  given), and the checkpoint under "checkpoint"."""
   if physics not in PHYSICS:
     raise ValueError(f"--physics {physics}: allowed: {', '.join(PHYSICS)}")
+  if integrator is not None and (physics == "run" or integrator not in INTEGRATORS):
+    raise ValueError(f"--integrator {integrator}: allowed: {', '.join(INTEGRATORS)}, with "
+                     f"--physics reference or c (the run's MJX env keeps its own)")
   import jax
 
   from hirl_jax.runs import load_state, read_config
@@ -133,7 +142,10 @@ def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0
     goals = jnp.repeat(env.eval_goals, episodes, 0)
     starts = jax.jit(jax.vmap(trainer._reset))(
         jax.random.split(jax.random.PRNGKey(key), goals.shape[0]), goals)
-    model = reference_model(env) if physics == "reference" else env.mj_model
+    import mujoco
+    model = reference_model(env) if physics == "reference" else copy.copy(env.mj_model)
+    if integrator is not None:
+      model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
     success, rec = rollout_c(env, trainer, st, model, starts, np.asarray(goals), record)
   radius = env.config.success_radius
   result = {"checkpoint": ck}
@@ -181,16 +193,19 @@ def main(argv):
   p.add_argument("--physics", default="run", choices=PHYSICS,
                  help="run: the run's MJX env; reference: MuJoCo C, SPEC's physics; c: MuJoCo C, "
                       "the run's model")
+  p.add_argument("--integrator", default=None, help="Euler or RK4: the C model's integrator "
+                 "(default: the model's own)")
   a = p.parse_args(argv)
   if a.episodes < 1:
     p.error(f"--episodes {a.episodes}: allowed: an int >= 1")
   try:
-    res = endings(a.out, a.step, a.seed, a.episodes, a.key, a.physics)
+    res = endings(a.out, a.step, a.seed, a.episodes, a.key, a.physics, a.integrator)
   except ValueError as e:
     print(f"endings.py: {e}", file=sys.stderr)
     return 2
   print(f"{a.out}, checkpoint {res['checkpoint']}, seed {a.seed}, {a.episodes} episodes per goal, "
-        f"key {a.key}, physics {a.physics}")
+        f"key {a.key}, physics {a.physics}"
+        + (f" with {a.integrator}" if a.integrator else ""))
   print(report(res, a.xy))
   return 0
 

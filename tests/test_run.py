@@ -1006,6 +1006,15 @@ def test_endings_sorts_the_evaluation_episodes(tiny_run, capsys):
   assert "--episodes 0: allowed: an int >= 1" in capsys.readouterr().err
   with pytest.raises(ValueError, match="--physics mjx: allowed: run, reference, c"):
     endings.endings(str(tiny_run), physics="mjx")
+  for physics, integrator in (("run", "RK4"), ("c", "Verlet")):
+    with pytest.raises(ValueError, match=f"--integrator {integrator}: allowed: Euler, RK4"):
+      endings.endings(str(tiny_run), physics=physics, integrator=integrator)
+  # the C model's integrator is swapped (the point mass's own model is Euler's)
+  c = {i: endings.endings(str(tiny_run), episodes=2, key=5, physics="c", integrator=i)
+       for i in (None, "Euler", "RK4")}
+  d = {i: np.concatenate([c[i][g]["final_distance"] for g in env.eval_goal_names]) for i in c}
+  np.testing.assert_array_equal(d[None], d["Euler"])
+  assert not np.allclose(d["Euler"], d["RK4"], rtol=0, atol=1e-6)
 
 
 def test_keep_every_keeps_those_checkpoints_beside_the_newest(tmp_path):
