@@ -2,7 +2,7 @@
 and left, and which ended with the ant on its back.
 
     python experiments/endings.py OUT [--step K] [--seed S] [--episodes N] [--key K] [--xy]
-        [--physics run|reference|c] [--integrator Euler|RK4]
+        [--physics run|reference|c] [--integrator Euler|RK4] [--timestep DT]
 
 Loads checkpoint K of a run folder (run.py's index: evaluation blocks; default the last) and
 runs the run's own evaluation (`Trainer.eval_rollout`: noise-free episodes per eval goal, the
@@ -12,7 +12,9 @@ policy, one control step at a time through `Trainer.policy_step`) in MuJoCo C wi
 reference physics (envs/reference.py: HIRO's layout, RK4 at 0.02 s, every geom colliding), and
 `--physics c` in MuJoCo C with the run's own model (its MJX physics settings), so a policy
 trained on the MJX model can be read under the physics it stands for; `--integrator` swaps the
-C model's integrator (Euler or RK4) and keeps the rest of it. Each episode is one of:
+C model's integrator (Euler or RK4) and keeps the rest of it; `--timestep` steps the C model at
+DT seconds (a divisor of the control period) with its contacts and joint limits as stiff as
+before (`with_timestep`). Each episode is one of:
 
   success          within the success radius at the last step (the evaluation's success)
   reached, left    within it at some step, not at the last
@@ -102,19 +104,40 @@ def rollout_c(env, trainer, st, model, starts, goals, record):
 
 
 INTEGRATORS = ("Euler", "RK4")
+# MjModel fields whose rows are solref (time constant, damping ratio) pairs
+SOLREF_FIELDS = ("geom_solref", "pair_solref", "pair_solreffriction", "jnt_solref", "eq_solref",
+                 "tendon_solref_lim", "tendon_solref_fri", "dof_solref", "flex_solref")
+
+
+def with_timestep(model, dt: float):
+  """A copy of MuJoCo C `model` stepped at `dt` seconds, its contacts and limits as stiff as they
+  were: MuJoCo raises a solref time constant below 2 x timestep to 2 x timestep, so every time
+  constant below 2 x the model's own timestep is set to that first (at 0.02 s a 0.02 acts as
+  0.04, and keeps acting as 0.04 at 0.01 s). Negative solrefs (direct stiffness) are kept."""
+  m = copy.copy(model)
+  floor = 2 * model.opt.timestep
+  for name in SOLREF_FIELDS:
+    ref = getattr(m, name)
+    ref[:, 0] = np.where((ref[:, 0] > 0) & (ref[:, 0] < floor), floor, ref[:, 0])
+  m.opt.timestep = dt
+  return m
 
 
 def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0,
-            physics: str = "run", integrator: str | None = None) -> dict:
+            physics: str = "run", integrator: str | None = None,
+            timestep: float | None = None) -> dict:
   """{goal name: {"kind": (N,) KINDS indices, "final_distance": (N,), "final_xy": (N, 2),
   "first": (N,) first env step within the radius (-1: never)}} for `seed` at checkpoint `step`
-  of run folder `out` under `physics` (PHYSICS; a C model with `integrator`, INTEGRATORS, if
-  given), and the checkpoint under "checkpoint"."""
+  of run folder `out` under `physics` (PHYSICS; a C model with `integrator`, INTEGRATORS, and
+  stepped at `timestep` seconds, if given), and the checkpoint under "checkpoint"."""
   if physics not in PHYSICS:
     raise ValueError(f"--physics {physics}: allowed: {', '.join(PHYSICS)}")
   if integrator is not None and (physics == "run" or integrator not in INTEGRATORS):
     raise ValueError(f"--integrator {integrator}: allowed: {', '.join(INTEGRATORS)}, with "
                      f"--physics reference or c (the run's MJX env keeps its own)")
+  if timestep is not None and (physics == "run" or not timestep > 0):
+    raise ValueError(f"--timestep {timestep}: allowed: seconds > 0 dividing the control period, "
+                     f"with --physics reference or c (the run's MJX env keeps its own)")
   import jax
 
   from hirl_jax.runs import load_state, read_config
@@ -146,6 +169,12 @@ def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0
     model = reference_model(env) if physics == "reference" else copy.copy(env.mj_model)
     if integrator is not None:
       model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+    if timestep is not None:
+      skip = round(env.dt / timestep)
+      if skip < 1 or abs(skip * timestep - env.dt) > 1e-9 * env.dt:
+        raise ValueError(f"--timestep {timestep}: allowed: seconds > 0 dividing the control "
+                         f"period, {env.dt} s (e.g. {env.dt / 10:g})")
+      model = with_timestep(model, timestep)
     success, rec = rollout_c(env, trainer, st, model, starts, np.asarray(goals), record)
   radius = env.config.success_radius
   result = {"checkpoint": ck}
@@ -195,17 +224,21 @@ def main(argv):
                       "the run's model")
   p.add_argument("--integrator", default=None, help="Euler or RK4: the C model's integrator "
                  "(default: the model's own)")
+  p.add_argument("--timestep", type=float, default=None, help="seconds per C physics step, a "
+                 "divisor of the control period (default: the model's own)")
   a = p.parse_args(argv)
   if a.episodes < 1:
     p.error(f"--episodes {a.episodes}: allowed: an int >= 1")
   try:
-    res = endings(a.out, a.step, a.seed, a.episodes, a.key, a.physics, a.integrator)
+    res = endings(a.out, a.step, a.seed, a.episodes, a.key, a.physics, a.integrator,
+                  a.timestep)
   except ValueError as e:
     print(f"endings.py: {e}", file=sys.stderr)
     return 2
   print(f"{a.out}, checkpoint {res['checkpoint']}, seed {a.seed}, {a.episodes} episodes per goal, "
         f"key {a.key}, physics {a.physics}"
-        + (f" with {a.integrator}" if a.integrator else ""))
+        + (f" with {a.integrator}" if a.integrator else "")
+        + (f" at {a.timestep:g} s" if a.timestep else ""))
   print(report(res, a.xy))
   return 0
 

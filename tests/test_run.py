@@ -1015,6 +1015,27 @@ def test_endings_sorts_the_evaluation_episodes(tiny_run, capsys):
   d = {i: np.concatenate([c[i][g]["final_distance"] for g in env.eval_goal_names]) for i in c}
   np.testing.assert_array_equal(d[None], d["Euler"])
   assert not np.allclose(d["Euler"], d["RK4"], rtol=0, atol=1e-6)
+  # --timestep: the model's own step gives its episodes, half of it others; time constants
+  # below 2 x the old step (which MuJoCo used as 2 x that step) are raised to it, others kept
+  dt0 = float(env.mj_model.opt.timestep)
+  c = {s: endings.endings(str(tiny_run), episodes=2, key=5, physics="c", timestep=s)
+       for s in (dt0, dt0 / 2)}
+  t = {s: np.concatenate([c[s][g]["final_distance"] for g in env.eval_goal_names]) for s in c}
+  np.testing.assert_array_equal(t[dt0], d[None])
+  assert not np.allclose(t[dt0 / 2], d[None], rtol=0, atol=1e-6)
+  m = endings.with_timestep(env.mj_model, dt0 / 2)
+  assert m.opt.timestep == dt0 / 2 and env.mj_model.opt.timestep == dt0
+  raised = 0
+  for name in endings.SOLREF_FIELDS:
+    old, new = getattr(env.mj_model, name)[:, 0], getattr(m, name)[:, 0]
+    low = (old > 0) & (old < 2 * dt0)
+    np.testing.assert_array_equal(new, np.where(low, 2 * dt0, old))
+    np.testing.assert_array_equal(getattr(m, name)[:, 1], getattr(env.mj_model, name)[:, 1])
+    raised += int(low.sum())
+  assert raised > 0  # the point maze's contacts use MuJoCo's default 0.02 at 0.02 s
+  for physics, dt in (("run", dt0), ("c", 0.03), ("c", -dt0)):
+    with pytest.raises(ValueError, match=f"--timestep {dt}: allowed: seconds > 0 dividing"):
+      endings.endings(str(tiny_run), episodes=2, physics=physics, timestep=dt)
 
 
 def test_keep_every_keeps_those_checkpoints_beside_the_newest(tmp_path):
