@@ -10,7 +10,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
-from envs.env import (MJX_BLOCK_PHYSICS, MJX_PHYSICS, REFERENCE_PHYSICS,  # noqa: E402
+from envs.env import (MJX_ANT_PHYSICS, MJX_BLOCK_PHYSICS, MJX_PHYSICS, REFERENCE_PHYSICS,  # noqa: E402
                       EnvConfig, MazeEnv, State, default_physics, make_config)
 from envs.maze import Physics, build_xml  # noqa: E402
 from envs.tasks import TASKS, Task  # noqa: E402
@@ -37,5 +37,5 @@ def make(name: str, **overrides) -> MazeEnv:
 
 
 __all__ = ["make", "MazeEnv", "State", "EnvConfig", "Physics", "Task", "TASKS", "build_xml",
-           "make_config", "to_brax", "brax_wrap", "MJX_PHYSICS", "MJX_BLOCK_PHYSICS",
-           "REFERENCE_PHYSICS", "default_physics"]
+           "make_config", "to_brax", "brax_wrap", "MJX_PHYSICS", "MJX_ANT_PHYSICS",
+           "MJX_BLOCK_PHYSICS", "REFERENCE_PHYSICS", "default_physics"]

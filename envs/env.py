@@ -41,6 +41,12 @@ class State:
 MJX_PHYSICS = Physics(
     layout="pairs", integrator="Euler", iterations=3, ls_iterations=4, max_contact_points=8,
     wall_geoms="torso_ankles")
+# The ant on Maze: Euler at 0.01 s (10 physics steps per control step), with the contact and limit
+# time constant MuJoCo uses at 0.02 s (0.04). At 0.02 s Euler reads random-action rollouts like
+# the reference, but a trained ant flips onto its back two to three times as often as under the
+# reference's RK4 (the same policies and starts in MuJoCo C: 566 of 1,500 episodes against RK4's
+# 312, five 1.5M checkpoints); at 0.01 s it flips as rarely as under RK4 (264) at half RK4's cost.
+MJX_ANT_PHYSICS = dataclasses.replace(MJX_PHYSICS, timestep=0.01, solref_timeconst=0.04)
 # A movable block (Push, Fall) makes every contact stiffer (solimp 0.995), and Euler at 0.02 s
 # then lets the ant jitter: 9 % more torso path than the reference in 10 s, and 3 % at 1/60 s.
 # Euler at 1/70 s (7 physics steps per control step), with the contact time constant MuJoCo
@@ -226,7 +232,9 @@ def _field_names(cls) -> list[str]:
 
 def default_physics(task: Task) -> Physics:
   """The MJX physics a task gets unless overridden."""
-  return MJX_BLOCK_PHYSICS if task.block_axes else MJX_PHYSICS
+  if task.block_axes:
+    return MJX_BLOCK_PHYSICS
+  return MJX_ANT_PHYSICS if task.robot == "ant" else MJX_PHYSICS
 
 
 def make_config(task: Task, **overrides) -> EnvConfig:

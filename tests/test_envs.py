@@ -2,6 +2,7 @@
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 
@@ -73,6 +74,26 @@ def test_sizes(name, obs, act, goal):
   state = s.reset(KEY)
   assert state.obs.shape == (obs,)
   assert set(state.info) >= {"goal", "distance", "success", "step"}
+
+
+def test_ant_maze_steps_euler_at_a_hundredth_with_the_references_contacts():
+  """Ant Maze's default physics: Euler at 0.01 s (docs/deviations.md: at 0.02 s a trained ant
+  flips two to three times as often as under the reference), its contacts and joint limits
+  acting with the reference's time constant (MuJoCo floors a time constant at 2 x timestep:
+  the reference's 0.02 at 0.02 s acts as 0.04); the point mass keeps 0.02 s, where it moves
+  like the reference's."""
+  from envs.reference import reference_model
+  env, point = sim("antmaze").env, sim("pointmaze").env
+  assert env.mj_model.opt.timestep == pytest.approx(0.01) and env.frame_skip == 10
+  assert env.mj_model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+  assert point.mj_model.opt.timestep == pytest.approx(0.02) and point.frame_skip == 5
+
+  def acting(m):  # the time constants MuJoCo steps with: contacts (pairs or geoms), limits
+    rows = [m.pair_solref[:, 0] if m.npair else m.geom_solref[:, 0], m.jnt_solref[:, 0]]
+    return [np.maximum(r, 2 * m.opt.timestep) for r in rows]
+  for ours, ref in zip(acting(env.mj_model), acting(reference_model(env))):
+    np.testing.assert_allclose(np.unique(ours), np.unique(ref))
+  np.testing.assert_allclose(np.unique(acting(env.mj_model)[0]), [0.04])
 
 
 def test_unknown_names_list_what_exists():
