@@ -5,6 +5,9 @@ cold compile time and peak memory.
         [--iters 20] [--windows 3] [--algo hiro,hirl] [--set key=value ...] [--rss]
         [--no-compile] [--no-tune-malloc]
 
+`--set` takes TrainConfig fields, and `env.KEY=value` for the env (`envs.make` overrides, e.g.
+`--set env.timestep=0.02 --set env.solref_timeconst=0.02`, Maze's physics before session 36).
+
 For each task and seed count it times `iters` training iterations (collection and every update
 the paper's schedule owes, no evaluation) inside one jitted scan, then the updates alone, and
 counts the updates' matmul FLOPs analytically (forward 2 m n k; a backward pass twice that, or
@@ -113,12 +116,15 @@ def matmul_peaks():
 
 def build(task, algo, sets):
   spec = TASK_CFG[task]
-  env = envs.make(task, **spec["env"])
-  kw = dict(spec["train"])
+  env_kw, kw = dict(spec["env"]), dict(spec["train"])
   for s in sets:
     k, v = s.split("=", 1)
+    if k.startswith("env."):  # an envs.make override, e.g. env.timestep=0.02
+      env_kw[k[4:]] = json.loads(v)
+      continue
     kw[k] = type(getattr(TrainConfig(), k))(json.loads(v)) if not isinstance(
         getattr(TrainConfig(), k), tuple) else tuple(json.loads(v))
+  env = envs.make(task, **env_kw)
   steps = 2 * 10 * kw.get("num_envs", 1)
   total = steps
   if config_for_algo(algo).student:  # a (nominal) budget that one student phase fits, which
@@ -183,7 +189,8 @@ def main():
   p.add_argument("--seeds", default="1,10")
   p.add_argument("--iters", type=int, default=20)
   p.add_argument("--algo", default="hiro,hirl", help="comma-separated; the first is the peer")
-  p.add_argument("--set", action="append", default=[], help="TrainConfig field=json value")
+  p.add_argument("--set", action="append", default=[],
+                 help="TrainConfig field=json value, or env.KEY=json value for envs.make")
   p.add_argument("--rss", action="store_true", help="peak RSS per case, each in a fresh process")
   p.add_argument("--no-compile", action="store_true", help="skip the cold-compile figures")
   p.add_argument("--no-tune-malloc", action="store_true",

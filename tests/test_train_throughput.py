@@ -67,3 +67,17 @@ def test_timed_keeps_every_window_and_reports_the_best():
   best, out = tt.timed(step, jnp.zeros(()), reps=4, donated=True, times=times)
   assert len(times) == 4 and best == min(times)
   assert seen == [0.0, 1.0, 2.0, 3.0, 4.0] and float(out) == 5.0
+
+
+def test_env_sets_reach_the_env_and_the_rest_the_trainer():
+  """`--set env.KEY=value` goes to envs.make (a physics A/B such as Maze's timestep), every
+  other `--set` to the TrainConfig; an unknown env key fails with envs.make's list."""
+  env, tr, _ = tt.build("pointmaze", "hiro", ["env.timestep=0.01", "env.solref_timeconst=0.04",
+                                              "batch_size=64"])
+  assert env.mj_model.opt.timestep == pytest.approx(0.01) and env.frame_skip == 10
+  assert env.config.episode_length == 100  # the task's own env settings are kept
+  assert tr.cfg.batch_size == 64 and tr.env is env
+  plain, _, _ = tt.build("pointmaze", "hiro", [])
+  assert plain.mj_model.opt.timestep == pytest.approx(0.02)
+  with pytest.raises(ValueError, match=r"unknown env override\(s\) \['timestepp'\]"):
+    tt.build("pointmaze", "hiro", ["env.timestepp=0.01"])
