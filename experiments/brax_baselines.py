@@ -71,8 +71,10 @@ def run(cfg, blocks: int, out: str, t_start: float, on_rows) -> list[dict]:
   from omegaconf import OmegaConf
 
   import envs
+  from hirl_jax.runs import env_overrides_of
 
-  overrides = OmegaConf.to_container(cfg.env_overrides)
+  overrides = env_overrides_of({"env": cfg.env, "env_defaults": cfg.env_defaults,
+                                "env_overrides": OmegaConf.to_container(cfg.env_overrides)})
   env = envs.to_brax(envs.make(cfg.env, **overrides))
   eval_env = envs.to_brax(envs.make(cfg.env, **{**overrides, "mode": "eval"}))
   names = list(eval_env.env.eval_goal_names)

@@ -178,17 +178,19 @@ def seeds_for_power(draw_a, draw_b, power: float = 0.8, alpha: float = 0.05,
   return hi
 
 
-# Config keys added after runs were written (section, key): a config.yaml without one was
-# made with this value, the behaviour before the key existed. run.py's resume=true and pool.py
-# read such a run as if it held the key at that value.
-ADDED_KEYS = {("train", "student_init"): "fresh"}
+# Config keys added after runs were written ((section, key), section None for a top-level
+# key): a config.yaml without one was made with this value, the behaviour before the key
+# existed. run.py's resume=true and pool.py read such a run as if it held the key at that value.
+ADDED_KEYS = {("train", "student_init"): "fresh", (None, "env_defaults"): 1}
 
 
 def with_added_keys(config: dict) -> dict:
   """`config` (a run's config.yaml as a dict) with any ADDED_KEYS it lacks at their old value."""
   out = {k: dict(v) if isinstance(v, dict) else v for k, v in config.items()}
   for (section, k), v in ADDED_KEYS.items():
-    if isinstance(out.get(section), dict) and k not in out[section]:
+    if section is None:
+      out.setdefault(k, v)
+    elif isinstance(out.get(section), dict) and k not in out[section]:
       out[section][k] = v
   return out
 

@@ -43,8 +43,8 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from hirl_jax.runs import (build_from_config, from_checkpoint, latest_checkpoint,  # noqa: E402
-                           to_checkpoint)
+from hirl_jax.runs import (ENV_DEFAULTS_ALLOWED, build_from_config, env_overrides_of,  # noqa: E402
+                           from_checkpoint, latest_checkpoint, to_checkpoint)
 from hirl_jax.train import QUICK_COMPILE, vmap_seeds  # noqa: E402
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
@@ -175,6 +175,10 @@ def _check_common(cfg) -> int:
                      f"index is an evaluation block) or null")
   if not isinstance(cfg.resume, bool):
     raise UsageError(f"resume={cfg.resume!r}: must be true or false")
+  try:
+    env_overrides_of({"env": cfg.env, "env_defaults": cfg.env_defaults})
+  except ValueError as e:
+    raise UsageError(str(e)) from None
   if cfg.compile not in COMPILE:
     raise UsageError(f"compile={cfg.compile!r}: allowed: {', '.join(COMPILE)}")
   loggers(cfg)
@@ -238,7 +242,7 @@ def build(cfg):
   for k, v in hyper_kw.items():
     if k not in ("lo", "hi"):
       hyper_kw[k] = _typed(f"hyper.{k}", v, 0.0)
-  c = {k: cfg[k] for k in ("env", "algo", "steps", "eval_every", "eval_episodes")}
+  c = {k: cfg[k] for k in ("env", "env_defaults", "algo", "steps", "eval_every", "eval_episodes")}
   try:
     env, trainer, hyper, blocks = build_from_config(
         {**c, "env_overrides": OmegaConf.to_container(cfg.env_overrides), "train": train_kw,
@@ -338,6 +342,15 @@ def prepare_out(cfg, tc=None) -> str:
     if not os.path.exists(cfg_path):
       raise UsageError(f"resume=true: out={out} holds no run (no config.yaml)")
     if not _same_config(cfg_path, cfg):
+      import results
+      from omegaconf import OmegaConf
+      was = results.with_added_keys(OmegaConf.to_container(OmegaConf.load(cfg_path)))
+      if was.get("env_defaults") != cfg.env_defaults and _same_config(
+          cfg_path, OmegaConf.merge(cfg, {"env_defaults": was.get("env_defaults")})):
+        v = was.get("env_defaults")
+        raise UsageError(f"resume=true: out={out} was made with env_defaults={v} (allowed: "
+                         f"{', '.join(ENV_DEFAULTS_ALLOWED)}); pass env_defaults={v} to "
+                         f"resume it on the physics it ran on")
       raise UsageError(f"resume=true: out={out} was made with a different config; "
                          f"resume with the same overrides, or pick another out")
     from omegaconf import OmegaConf
@@ -562,7 +575,8 @@ def _programs(cfg, trainer):
   the traced programs instead of tracing them again (~10 s for a tiny point-maze block)."""
   import jax
   from omegaconf import OmegaConf
-  key = (cfg.env, repr(OmegaConf.to_container(cfg.env_overrides)), trainer.cfg, cfg.compile)
+  key = (cfg.env, cfg.env_defaults, repr(OmegaConf.to_container(cfg.env_overrides)), trainer.cfg,
+         cfg.compile)
   if key not in _PROGRAMS:
     options = COMPILE[cfg.compile]
     _PROGRAMS[key] = (trainer,

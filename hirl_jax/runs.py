@@ -51,10 +51,31 @@ def from_checkpoint(manager, step, abstract_state):
                                       for i, x in enumerate(leaves)])
 
 
+# The version of the envs' defaults a run was made with (config.yaml's `env_defaults`; a
+# config written before the key existed, session 36, is version 1). Each older version lists the
+# envs.make overrides that rebuild, on today's envs, the physics its runs had.
+ENV_DEFAULTS = 2
+LEGACY_ENV_OVERRIDES = {
+    1: {"antmaze": {"timestep": 0.02, "solref_timeconst": 0.02}},  # Maze at 0.02 s (sessions 1-35)
+}
+ENV_DEFAULTS_ALLOWED = ("1 (Maze at 0.02 s, runs made before session 36)",
+                        f"{ENV_DEFAULTS} (today's defaults)")
+
+
+def env_overrides_of(c: dict) -> dict:
+  """The envs.make overrides a run's config stands for: its env_overrides on top of those that
+  rebuild the defaults of its `env_defaults` version (1 where the key is absent)."""
+  version = c.get("env_defaults", 1)
+  if type(version) is not int or version not in (*LEGACY_ENV_OVERRIDES, ENV_DEFAULTS):
+    raise ValueError(f"env_defaults={version!r}: allowed: {', '.join(ENV_DEFAULTS_ALLOWED)}")
+  return {**LEGACY_ENV_OVERRIDES.get(version, {}).get(c["env"], {}),
+          **dict(c.get("env_overrides") or {})}
+
+
 def build_from_config(c: dict):
   """(env, Trainer, Hyper, n_blocks) from a run's config as a plain dict (config.yaml's keys:
-  env, env_overrides, algo, steps, eval_every, eval_episodes, train, hyper). Values are taken
-  as given (experiments/run.py checks them first); lists become tuples."""
+  env, env_overrides, env_defaults, algo, steps, eval_every, eval_episodes, train, hyper).
+  Values are taken as given (experiments/run.py checks them first); lists become tuples."""
   import envs
   from hirl_jax.agent import TD3Hyper
   from hirl_jax.train import Hyper, TrainConfig, make_train
@@ -63,7 +84,7 @@ def build_from_config(c: dict):
   # configs written before HAC's critics had an initialisation offset (session 16) had none
   train_kw.setdefault("hac_q_init", None)
   hyper_kw = dict(c["hyper"])
-  env = envs.make(c["env"], **dict(c.get("env_overrides") or {}))
+  env = envs.make(c["env"], **env_overrides_of(c))
   blocks = -(-c["steps"] // c["eval_every"])  # the budget rounded up to whole eval blocks
   tc = TrainConfig(algo=c["algo"], total_steps=blocks * c["eval_every"],
                    eval_every=c["eval_every"], eval_episodes=c["eval_episodes"], **train_kw)
@@ -193,7 +214,7 @@ def _load_brax_policy(out: str, c: dict, seed: int, step: int | None) -> Policy:
   params = agent_checkpoint.load(path)
   nets = checkpoint.get_network(config, factory)
   inference = agent_networks.make_inference_fn(nets)(params, deterministic=True)
-  env = envs.make(c["env"], **dict(c.get("env_overrides") or {}))
+  env = envs.make(c["env"], **env_overrides_of(c))
   adapter = envs.to_brax(env)
 
   @jax.jit
