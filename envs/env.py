@@ -46,7 +46,13 @@ MJX_PHYSICS = Physics(
 # the reference, but a trained ant flips onto its back two to three times as often as under the
 # reference's RK4 (the same policies and starts in MuJoCo C: 566 of 1,500 episodes against RK4's
 # 312, five 1.5M checkpoints); at 0.01 s it flips as rarely as under RK4 (264) at half RK4's cost.
-MJX_ANT_PHYSICS = dataclasses.replace(MJX_PHYSICS, timestep=0.01, solref_timeconst=0.04)
+# Since session 37 its contacts are solved to convergence by envs/solver.py (Newton steps until
+# exact, 16 at most, as on Push and Fall; MJX's solver stopped after 3), and its torso and ankles
+# meet the walls through envs/collision.py's closed-form sphere- and capsule-box contacts: 1.5x
+# the env steps/s of MJX's solver and convex collision at 4 envs, 1.6x at 60 (docs/deviations.md).
+MJX_ANT_PHYSICS = dataclasses.replace(
+    MJX_PHYSICS, timestep=0.01, solref_timeconst=0.04, iterations=16, solver="newton_exact",
+    collision="closed_form")
 # A movable block (Push, Fall) makes every contact stiffer (solimp 0.995), and Euler at 0.02 s
 # then lets the ant jitter: 9 % more torso path than the reference in 10 s, and 3 % at 1/60 s.
 # Euler at 1/70 s (7 physics steps per control step), with the contact time constant MuJoCo

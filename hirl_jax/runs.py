@@ -54,11 +54,15 @@ def from_checkpoint(manager, step, abstract_state):
 # The version of the envs' defaults a run was made with (config.yaml's `env_defaults`; a
 # config written before the key existed, session 36, is version 1). Each older version lists the
 # envs.make overrides that rebuild, on today's envs, the physics its runs had.
-ENV_DEFAULTS = 2
+ENV_DEFAULTS = 3
+_MJX_SOLVER = {"solver": "mjx", "collision": "mjx", "iterations": 3}  # Maze before session 37
 LEGACY_ENV_OVERRIDES = {
-    1: {"antmaze": {"timestep": 0.02, "solref_timeconst": 0.02}},  # Maze at 0.02 s (sessions 1-35)
+    # Maze at 0.02 s (sessions 1-35)
+    1: {"antmaze": {"timestep": 0.02, "solref_timeconst": 0.02, **_MJX_SOLVER}},
+    2: {"antmaze": _MJX_SOLVER},  # Maze at 0.01 s with MJX's solver and collision (session 36)
 }
 ENV_DEFAULTS_ALLOWED = ("1 (Maze at 0.02 s, runs made before session 36)",
+                        "2 (Maze at 0.01 s with MJX's solver, session 36)",
                         f"{ENV_DEFAULTS} (today's defaults)")
 
 

@@ -80,12 +80,15 @@ def test_ant_maze_steps_euler_at_a_hundredth_with_the_references_contacts():
   """Ant Maze's default physics: Euler at 0.01 s (docs/deviations.md: at 0.02 s a trained ant
   flips two to three times as often as under the reference), its contacts and joint limits
   acting with the reference's time constant (MuJoCo floors a time constant at 2 x timestep:
-  the reference's 0.02 at 0.02 s acts as 0.04); the point mass keeps 0.02 s, where it moves
-  like the reference's."""
+  the reference's 0.02 at 0.02 s acts as 0.04), solved to convergence by envs/solver.py (up
+  to 16 Newton steps) with envs/collision.py's wall contacts (tests/test_physics_parts.py
+  checks both on Maze); the point mass keeps 0.02 s, where it moves like the reference's."""
   from envs.reference import reference_model
   env, point = sim("antmaze").env, sim("pointmaze").env
   assert env.mj_model.opt.timestep == pytest.approx(0.01) and env.frame_skip == 10
   assert env.mj_model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+  p = env.config.physics
+  assert (p.solver, p.collision, p.iterations) == ("newton_exact", "closed_form", 16)
   assert point.mj_model.opt.timestep == pytest.approx(0.02) and point.frame_skip == 5
 
   def acting(m):  # the time constants MuJoCo steps with: contacts (pairs or geoms), limits

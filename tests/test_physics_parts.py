@@ -60,7 +60,7 @@ def _solver_inputs(task):
   return env, m, quick.jit(jax.vmap(smooth_terms))(state)
 
 
-@pytest.mark.parametrize("task", ["antpush", "antfall"])
+@pytest.mark.parametrize("task", ["antmaze", "antpush", "antfall"])
 def test_exact_newton_matches_converged_mjx_solver(task):
   env, m, d = _solver_inputs(task)
   iters = env.config.physics.iterations
@@ -132,7 +132,7 @@ def _segment_box_truth(d, g_seg, g_box, radius, half_len, box_half, samples=2000
   return sd[i] - radius, bmat @ (n / np.linalg.norm(n))
 
 
-@pytest.mark.parametrize("task", ["antpush", "antfall"])
+@pytest.mark.parametrize("task", ["antmaze", "antpush", "antfall"])
 def test_closed_form_contacts_are_exact(task):
   env = envs.make(task)
   m, mj, n = env.mjx_model, env.mj_model, 4096

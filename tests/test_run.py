@@ -522,34 +522,42 @@ VALUES = ["true", "[1,2]", "[]", "1e-3", "null", "${x}", "antmaze", "hac", "-1",
 
 
 def test_env_defaults_rebuild_the_physics_a_run_was_made_with(tmp_path):
-  """`env_defaults`: 2 (today's) trains Maze at 0.01 s; 1, or a config.yaml without the key (a
-  run written before session 36), rebuilds it at 0.02 s, an explicit override still winning;
-  other envs are the same in both. Resuming such an old Maze run without env_defaults=1 is
-  refused with that advice, before anything compiles."""
+  """`env_defaults`: 3 (today's) trains Maze at 0.01 s with envs/solver.py and closed-form wall
+  contacts; 2 (session 36) rebuilds MJX's solver and collision at 0.01 s; 1, or a config.yaml
+  without the key (a run written before session 36), those at 0.02 s, an explicit override
+  still winning; other envs are the same in all. Resuming such an old Maze run without
+  env_defaults=1 is refused with that advice, before anything compiles."""
   from omegaconf import OmegaConf
 
   from hirl_jax.runs import build_from_config, env_overrides_of, read_config
-  old_maze = {"timestep": 0.02, "solref_timeconst": 0.02}
+  mjx_solver = {"solver": "mjx", "collision": "mjx", "iterations": 3}
+  old_maze = {"timestep": 0.02, "solref_timeconst": 0.02, **mjx_solver}
   assert env_overrides_of({"env": "antmaze", "env_overrides": {}}) == old_maze
   assert env_overrides_of({"env": "antmaze", "env_defaults": 1}) == old_maze
-  assert env_overrides_of({"env": "antmaze", "env_defaults": 2, "env_overrides": {}}) == {}
+  assert env_overrides_of({"env": "antmaze", "env_defaults": 2}) == mjx_solver
+  assert env_overrides_of({"env": "antmaze", "env_defaults": 3, "env_overrides": {}}) == {}
   assert env_overrides_of({"env": "antmaze", "env_overrides": {"timestep": 0.01}}) == {
-      "timestep": 0.01, "solref_timeconst": 0.02}
+      **old_maze, "timestep": 0.01}
   for name in ("pointmaze", "antpush", "antfall"):
-    assert env_overrides_of({"env": name}) == env_overrides_of({"env": name, "env_defaults": 2})
-  for bad in (3, 0, True, 2.0, "2", None):
+    for v in (2, 3):
+      assert env_overrides_of({"env": name}) == env_overrides_of({"env": name, "env_defaults": v})
+  for bad in (4, 0, True, 2.0, "2", None):
     with pytest.raises(ValueError, match=f"env_defaults={bad!r}: allowed: 1 \\(Maze at 0.02 s"):
       env_overrides_of({"env": "antmaze", "env_defaults": bad})
-  for argv, dt in (([], 0.01), (["env_defaults=1"], 0.02),
-                   (["env_defaults=1", "+env_overrides.timestep=0.01"], 0.01)):
+  for argv, dt, solver in (([], 0.01, "newton_exact"), (["env_defaults=2"], 0.01, "mjx"),
+                           (["env_defaults=1"], 0.02, "mjx"),
+                           (["env_defaults=1", "+env_overrides.timestep=0.01"], 0.01, "mjx")):
     env, _, _, _ = run.build(run.compose(["env=antmaze", "schedule=fast", *argv]))
     assert env.mj_model.opt.timestep == pytest.approx(dt), argv
+    assert env.config.physics.solver == solver, argv
+    assert env.config.physics.collision == ("closed_form" if solver != "mjx" else "mjx"), argv
+    assert env.mj_model.opt.iterations == (16 if solver != "mjx" else 3), argv
   with pytest.raises(run.UsageError, match=r"env_defaults=0: allowed: 1 \(Maze at 0.02 s"):
     run.build(run.compose(["env=antmaze", "env_defaults=0"]))
   # an old run's folder: its config.yaml as written before the key existed
   cfg = run.compose(["env=antmaze", "schedule=fast", f"out={tmp_path}", "resume=true"])
   was = run._config_dict(cfg)
-  assert was.pop("env_defaults") == 2
+  assert was.pop("env_defaults") == 3
   (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml(was))
   assert build_from_config(read_config(str(tmp_path)))[0].mj_model.opt.timestep == 0.02
   with pytest.raises(run.UsageError, match=r"made with env_defaults=1 \(allowed: .*\); pass "

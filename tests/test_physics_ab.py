@@ -1,0 +1,33 @@
+"""benchmarks/physics_ab.py: the variants it is given are the envs it times, and bad ones are
+refused by name before anything compiles."""
+
+import importlib.util
+import os
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_spec = importlib.util.spec_from_file_location(
+    "physics_ab", os.path.join(ROOT, "benchmarks", "physics_ab.py"))
+ab = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(ab)
+
+
+def test_variants_parse_to_envs_make_overrides():
+  assert ab.parse_variant("solver='mjx'; collision='mjx';iterations=3") == {
+      "solver": "mjx", "collision": "mjx", "iterations": 3}
+  with pytest.raises(SystemExit, match=r"'iterations' is not key=value"):
+    ab.parse_variant("iterations")
+  with pytest.raises(SystemExit, match=r"solver=mjx is not a Python literal \(quote strings"):
+    ab.parse_variant("solver=mjx")
+  with pytest.raises(SystemExit, match=r"--variant \"solver='fast'\": solver='fast'; allowed"):
+    ab.main(["--task", "pointmaze", "--variant", "solver='fast'"])
+
+
+def test_each_case_is_timed_against_the_default(capsys):
+  out = ab.main(["--task", "pointmaze", "--batches", "2", "--steps", "5", "--rounds", "2",
+                 "--variant", "iterations=2"])
+  assert set(out) == {(2, "(default)"), (2, "iterations=2")}
+  assert out[(2, "(default)")][1] == 1.0
+  assert all(rate > 0 and ratio > 0 for rate, ratio in out.values())
+  assert "default / this" in capsys.readouterr().out
