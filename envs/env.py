@@ -48,9 +48,9 @@ MJX_PHYSICS = Physics(
 # 312, five 1.5M checkpoints); at 0.01 s it flips as rarely as under RK4 (264) at half RK4's cost.
 # Since session 37 its contacts are solved to convergence by envs/solver.py (Newton steps until
 # exact, 16 at most, as on Push and Fall; MJX's solver stopped after 3), and its torso and ankles
-# meet the walls through envs/collision.py's closed-form sphere- and capsule-box contacts: on one
-# core 1.5x the env steps/s of MJX's solver and convex collision, on two about the same
-# (benchmarks/physics_ab.py; docs/deviations.md).
+# meet the walls through envs/collision.py's closed-form sphere- and capsule-box contacts: `fast`'s
+# training 1.25x faster on two cores (benchmarks/config_ab.py), its physics alone 1.5x on one
+# core but about the same on two (benchmarks/physics_ab.py; docs/deviations.md).
 MJX_ANT_PHYSICS = dataclasses.replace(
     MJX_PHYSICS, timestep=0.01, solref_timeconst=0.04, iterations=16, solver="newton_exact",
     collision="closed_form")
