@@ -56,14 +56,16 @@ def main(argv=None) -> dict:
   variants = a.variant or ["solver='mjx';collision='mjx';iterations=3"]
   cases = {"(default)": {}, **{v: parse_variant(v) for v in variants}}
   batches = [int(b) for b in a.batches.split(",")]
+  built = {}  # every case's env first, so that a bad variant is refused before anything compiles
+  for name, overrides in cases.items():
+    try:
+      built[name] = envs.make(a.task, **overrides)
+    except (TypeError, ValueError) as e:
+      raise SystemExit(f"--variant {name!r}: {e}") from None
   results = {}
   for batch in batches:
     fns = {}
-    for name, overrides in cases.items():
-      try:
-        env = envs.make(a.task, **overrides)
-      except (TypeError, ValueError) as e:
-        raise SystemExit(f"--variant {name!r}: {e}") from None
+    for name, env in built.items():
       fns[name], compile_s = compile_rollout(env, batch, a.steps)
       print(f"batch {batch:>3} {name:<45} compiled in {compile_s:5.1f} s", flush=True)
     rates = {name: [] for name in cases}
