@@ -72,6 +72,7 @@ def run(cfg, blocks: int, out: str, t_start: float, on_rows) -> list[dict]:
 
   import envs
   from hirl_jax.runs import env_overrides_of
+  from hirl_jax.runtime import cpu_times, steal_share
 
   overrides = env_overrides_of({"env": cfg.env, "env_defaults": cfg.env_defaults,
                                 "env_overrides": OmegaConf.to_container(cfg.env_overrides)})
@@ -86,10 +87,13 @@ def run(cfg, blocks: int, out: str, t_start: float, on_rows) -> list[dict]:
     # each seed's `seconds` counts from its own start (seed 0's from the run's, compile
     # included), as a seed process's under workers > 1, not from the seeds before it
     seed_start = t_start if s == 0 else time.perf_counter()
+    cpu = [cpu_times()]  # each row's `steal`: the share stolen since the seed's last row
 
-    def progress(step, metrics, s=s, seed_start=seed_start):
+    def progress(step, metrics, s=s, seed_start=seed_start, cpu=cpu):
       if step == 0:  # brax's evaluation before training; the other algorithms have none
         return
+      now = cpu_times()
+      steal, cpu[0] = steal_share(cpu[0], now), now
       m = {k: float(np.asarray(v)) for k, v in metrics.items()}
       losses = {k.split("/", 1)[1]: v for k, v in m.items() if k.startswith("training/")
                 and not k.endswith(("sps", "walltime"))}
@@ -97,7 +101,8 @@ def run(cfg, blocks: int, out: str, t_start: float, on_rows) -> list[dict]:
       for gi, g in enumerate(names):
         # goal gi is in 1 of every n_goals eval envs, so the mean over envs times n_goals is
         # the mean over that goal's episodes
-        rows.append({"step": int(step), "seconds": seconds, "seed": s, "goal": g,
+        rows.append({"step": int(step), "seconds": seconds,
+                     "steal": None if steal is None else round(steal, 4), "seed": s, "goal": g,
                      **{c: n_goals * m[f"eval/episode_{c}_{gi}"]
                         for c in ("success", "any_success", "return", "final_distance")},
                      **losses})

@@ -12,8 +12,12 @@ rewrites these after every block (the plots at most once a minute, and at the en
 stopped run keeps what it had:
 
   DIR/config.yaml           the resolved config
-  DIR/metrics.csv           one row per (step, seed, eval goal): success, any-step success,
-                            return, final distance, and the block's mean training losses
+  DIR/metrics.csv           one row per (step, seed, eval goal): `seconds` (wall-clock since
+                            the run started, compile included), `steal` (the share of the
+                            machine's CPU time its hypervisor took during the block: minutes
+                            read while it is high are slower than the machine; empty where
+                            /proc/stat has none), success, any-step success, return, final
+                            distance, and the block's mean training losses
   DIR/summary.json          {"final_success": {goal: [per seed]}, "best_success": {...},
                              "stats": mean, IQM and bootstrap 95 % CI of both across seeds}
   DIR/learning_curves.png   success vs steps, mean and CI across seeds, a panel per eval goal
@@ -45,6 +49,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from hirl_jax.runs import (ENV_DEFAULTS_ALLOWED, build_from_config, env_overrides_of,  # noqa: E402
                            from_checkpoint, latest_checkpoint, to_checkpoint)
+from hirl_jax.runtime import cpu_times, steal_share  # noqa: E402
 from hirl_jax.train import QUICK_COMPILE, vmap_seeds  # noqa: E402
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
@@ -598,6 +603,7 @@ def apply_tune_malloc(cfg) -> None:
 
 def main(argv: list[str]) -> int:
   t_start = time.perf_counter()  # the `seconds` column counts from here: compile included
+  cpu_before = cpu_times()  # and the first block's `steal` share
   try:
     cfg = compose(argv)
     apply_tune_malloc(cfg)
@@ -661,11 +667,14 @@ def main(argv: list[str]) -> int:
     m = jax.device_get(m)
     step = int(m["steps"][0])
     seconds = seconds_before + time.perf_counter() - t_start
+    cpu_now = cpu_times()
+    steal, cpu_before = steal_share(cpu_before, cpu_now), cpu_now
     losses = {k: m[k] for k in m if k.endswith(("_critic", "_actor", "_subgoals"))
               or k in ("physics_resets", "nonfinite_losses", "nonfinite_params")}
     for s in range(seeds):
       for gi, g in enumerate(names):
-        rows.append({"step": step, "seconds": round(seconds, 2), "seed": s, "goal": g,
+        rows.append({"step": step, "seconds": round(seconds, 2),
+                     "steal": None if steal is None else round(steal, 4), "seed": s, "goal": g,
                      "success": float(m["success"][s, gi]),
                      "any_success": float(m["any_success"][s, gi]),
                      "return": float(m["return"][s, gi]),

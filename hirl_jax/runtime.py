@@ -10,6 +10,11 @@ measures the trainer with and without it in alternating fresh processes.
 
 Call it once, first thing in a process, before JAX allocates (experiments/run.py and the
 benchmarks do); elsewhere than glibc it does nothing.
+
+`cpu_times()` and `steal_share()` read how much of the machine's CPU time its hypervisor gave to
+other guests (Linux's "steal" in /proc/stat): on a shared VM that time is lost to every process,
+so a wall-clock figure taken while it was high is slower than the machine. experiments/run.py
+writes the share for each block in metrics.csv's `steal` column.
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import platform
+
+PROC_STAT = "/proc/stat"
 
 # glibc's mallopt parameters (malloc.h)
 M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD = -1, -2, -3
@@ -43,3 +50,30 @@ def tune_malloc(mmap_threshold: int = MMAP_THRESHOLD, trim_threshold: int = TRIM
                        f"that this glibc's mallopt accepts ({MMAP_THRESHOLD} for mmap_threshold "
                        f"is accepted by every glibc)")
   return True
+
+
+def cpu_times(path: str = PROC_STAT) -> tuple[int, int] | None:
+  """(steal, total) CPU time in clock ticks over all the machine's CPUs since boot, from the
+  aggregate `cpu` line of /proc/stat (total: user + nice + system + idle + iowait + irq +
+  softirq + steal; guest time is already inside user and nice). None where there is no such
+  file or line (not Linux), or it has no steal field (kernels before 2.6.11)."""
+  try:
+    with open(path) as f:
+      for line in f:
+        fields = line.split()
+        if fields and fields[0] == "cpu":
+          if len(fields) < 9:
+            return None
+          ticks = [int(v) for v in fields[1:9]]
+          return ticks[7], sum(ticks)
+  except (OSError, ValueError):
+    return None
+  return None
+
+
+def steal_share(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float | None:
+  """The share of the machine's CPU time stolen between two `cpu_times()` readings, in [0, 1];
+  None if either reading is None or no tick passed between them."""
+  if before is None or after is None or after[1] <= before[1]:
+    return None
+  return min(max((after[0] - before[0]) / (after[1] - before[1]), 0.0), 1.0)

@@ -12,6 +12,7 @@ import pytest
 import envs
 from doubles import FreePointMaze, free_point_maze
 from envs import brax_bridge  # noqa: F401  (registers hirl_<task> with brax)
+from hirl_jax import runtime
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                                 "experiments"))
@@ -130,6 +131,9 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
 
   fake_train.__signature__ = inspect.signature(real)
   monkeypatch.setattr(brax_baselines, "train_fn", lambda a: fake_train)
+  # /proc/stat's (steal, total) as read at each seed's start and after each of its evaluations
+  readings = iter([(0, 0), (5, 100), (25, 200), (25, 300), (55, 400), (65, 500)])
+  monkeypatch.setattr(runtime, "cpu_times", lambda: next(readings))
   out = tmp_path / algo
   assert run.main(["env=pointmaze", f"algo={algo}", "seeds=2", "seed=7", "steps=4000",
                    "eval_every=2000", "eval_episodes=4", "brax.num_envs=8",
@@ -151,6 +155,8 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
     assert r["critic_loss"] == 0.5 * b and "sps" not in r
     # each seed's clock starts at its own start, not at the run's (seed 1 would read 120, 130)
     assert r["seconds"] == [60.0, 70.0][b]
+    # and its `steal` is the share stolen since its last row (or its start)
+    assert r["steal"] == pytest.approx([[0.05, 0.2], [0.3, 0.1]][r["seed"]][b])
   summary = json.loads((out / "summary.json").read_text())
   assert summary["final_success"]["16,16"] == pytest.approx([3 * (0.2 + 1), 3 * (0.2 + 2)])
   tb = results.read_tensorboard(str(out / "tensorboard" / "seed_1"))

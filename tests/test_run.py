@@ -16,6 +16,7 @@ import pytest
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                                 "experiments"))
 import compare  # noqa: E402
+from hirl_jax import runtime  # noqa: E402
 from doubles import FreePointMaze, free_point_maze  # noqa: E402
 import render  # noqa: E402
 import results  # noqa: E402
@@ -27,12 +28,17 @@ TINY = ["env=pointmaze", "seeds=2", "steps=1600", "eval_every=800", "eval_episod
         "train.hidden_lo=[32,32]", "train.hidden_hi=[32,32]", "train.num_envs=2", "compile=quick"]
 
 
-def _without_seconds(path):
-  """metrics.csv's cells as written (strings, header included), without the `seconds` column."""
+CLOCK_COLUMNS = ("seconds", "steal")  # what the machine's speed sets, not the run's numbers
+
+
+def _without_clock(path):
+  """metrics.csv's cells as written (strings, header included), without the `seconds` and
+  `steal` columns."""
   with open(path, newline="") as f:
     rows = list(csv.reader(f))
-  col = rows[0].index("seconds")
-  return [row[:col] + row[col + 1:] for row in rows]
+  keep = [i for i, k in enumerate(rows[0]) if k not in CLOCK_COLUMNS]
+  assert len(keep) == len(rows[0]) - len(CLOCK_COLUMNS), rows[0]
+  return [[row[i] for i in keep] for row in rows]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -41,11 +47,17 @@ def _on_the_double():
     yield
 
 
+CPU_READINGS = []  # the tiny run's cpu_times() readings, in order (test_steal_per_block)
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
   assert isinstance(run.build(run.compose(TINY + ["algo=hiro"]))[0], FreePointMaze)
   out = tmp_path_factory.mktemp("runs") / "hiro"
-  assert run.main(TINY + ["algo=hiro", f"out={out}"]) == 0
+  real = run.cpu_times
+  with pytest.MonkeyPatch.context() as mp:
+    mp.setattr(run, "cpu_times", lambda: CPU_READINGS.append(real()) or CPU_READINGS[-1])
+    assert run.main(TINY + ["algo=hiro", f"out={out}"]) == 0
   return out
 
 
@@ -103,6 +115,17 @@ def test_seconds_and_first_success(tiny_run):
       first = summary["first_success"][g]
       assert first["steps"][s] == (hits[0] if hits else None)
       assert first["seconds"][s] == (secs[hits[0]] if hits else None)
+
+
+def test_steal_per_block(tiny_run):
+  """metrics.csv's `steal` is, per evaluation, the share of the machine's CPU time stolen since
+  the one before (the first: since the run started), from the run's own /proc/stat readings."""
+  rows = results.read_rows(str(tiny_run / "metrics.csv"))
+  assert len(CPU_READINGS) == 3 and all(r is not None for r in CPU_READINGS)  # start, 2 blocks
+  for b, step in enumerate((800, 1600)):
+    want = runtime.steal_share(CPU_READINGS[b], CPU_READINGS[b + 1])
+    assert want is not None and 0.0 <= want <= 1.0
+    assert {r["steal"] for r in rows if r["step"] == step} == {round(want, 4)}
 
 
 def test_first_success_on_known_rows():
@@ -289,8 +312,8 @@ def test_resume_continues_from_the_checkpoint(tiny_run, tmp_path, capsys):
   # the resumed run's clock goes on from the kept rows; everything else is as uninterrupted
   kept = max(float(r["seconds"]) for r in new if r["step"] == "800")
   assert all(float(r["seconds"]) > kept for r in new if r["step"] == "1600")
-  no_clock = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows
-                           if r["step"] == "1600"]
+  no_clock = lambda rows: [{k: v for k, v in r.items() if k not in CLOCK_COLUMNS}
+                           for r in rows if r["step"] == "1600"]
   assert no_clock(new) == no_clock(ref)
   # a different config may not resume here, and a fresh run may not overwrite it
   assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true", "seed=1"]) == 2
@@ -355,7 +378,7 @@ def test_resume_with_a_larger_budget_extends_the_run(tiny_run, tmp_path, capsys)
   assert run.latest_checkpoint(str(out / "checkpoints")) == 1
   assert OmegaConf.load(out / "config.yaml").steps == 800
   assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true"]) == 0
-  assert _without_seconds(out / "metrics.csv") == _without_seconds(tiny_run / "metrics.csv")
+  assert _without_clock(out / "metrics.csv") == _without_clock(tiny_run / "metrics.csv")
   drop_clock = lambda s: {k: v for k, v in s.items() if k != "first_success"}
   new, ref = (json.loads((d / "summary.json").read_text()) for d in (out, tiny_run))
   assert drop_clock(new) == drop_clock(ref)
@@ -596,10 +619,11 @@ def test_parser_never_crashes():
 def test_other_seed_differs(tiny_run, tmp_path):
   """`seed=` changes the numbers of every row (the header stays). That the same seed
   gives the same metrics.csv to the byte, in another process, is the SIGKILL test's comparison
-  below: its interrupted and resumed run must equal the tiny run in every column but `seconds`."""
+  below: its interrupted and resumed run must equal the tiny run in every column but `seconds`
+  and `steal`."""
   assert run.main(TINY + ["algo=hiro", "seed=1", f"out={tmp_path / 'other'}"]) == 0
-  other = _without_seconds(tmp_path / "other" / "metrics.csv")
-  ref = _without_seconds(tiny_run / "metrics.csv")
+  other = _without_clock(tmp_path / "other" / "metrics.csv")
+  ref = _without_clock(tiny_run / "metrics.csv")
   assert other[0] == ref[0] and len(other) == len(ref)
   assert all(a != b for a, b in zip(other[1:], ref[1:]))  # every (step, seed, goal) row
 
@@ -619,8 +643,8 @@ def test_resume_refuses_a_folder_without_a_complete_checkpoint(tiny_run, tmp_pat
 def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tiny_run, tmp_path):
   """A real run.py process of the tiny run, killed with SIGKILL while it is still running, at a
   random point after its first checkpoint, then resumed, ends with the uninterrupted tiny run's
-  metrics.csv, every column but the wall-clock `seconds` to the byte; that one goes on
-  increasing across the cut."""
+  metrics.csv, every column but the wall-clock `seconds` and `steal` to the byte; `seconds`
+  goes on increasing across the cut."""
   import random
   import signal
   import subprocess
@@ -644,7 +668,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_metrics(tiny_run, tmp_path)
   r = subprocess.run([sys.executable, script, *args, f"out={cut}", "resume=true"], env=env,
                      capture_output=True, text=True, timeout=600)
   assert r.returncode == 0, r.stderr[-2000:]
-  assert _without_seconds(cut / "metrics.csv") == _without_seconds(tiny_run / "metrics.csv")
+  assert _without_clock(cut / "metrics.csv") == _without_clock(tiny_run / "metrics.csv")
   secs = [float(r["seconds"]) for r in csv.DictReader(open(cut / "metrics.csv"))]
   assert secs == sorted(secs) and secs[-1] > secs[0]
 
@@ -861,7 +885,7 @@ def test_workers_resume_keeps_finished_seeds_and_resumes_the_others(workers_run,
   assert "seeds [0] finished, 1 to run" in capsys.readouterr().out
   assert (out / "seed-0" / "run.log").read_text() == seed0_log
   assert "resuming" in (out / "seed-1" / "run.log").read_text()
-  assert _without_seconds(out / "metrics.csv") == _without_seconds(workers_run / "metrics.csv")
+  assert _without_clock(out / "metrics.csv") == _without_clock(workers_run / "metrics.csv")
 
 
 def test_each_seed_process_is_pinned_to_its_own_core_with_single_threaded_eigen(monkeypatch):

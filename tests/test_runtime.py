@@ -1,4 +1,5 @@
-"""hirl_jax.runtime.tune_malloc: freed large blocks stay in the process for reuse."""
+"""hirl_jax.runtime: tune_malloc keeps freed large blocks in the process for reuse; cpu_times and
+steal_share read the hypervisor's steal from /proc/stat."""
 
 import json
 import os
@@ -55,3 +56,35 @@ def test_tune_malloc_keeps_freed_blocks_for_reuse():
 def test_tune_malloc_names_a_refused_value():
   with pytest.raises(ValueError, match=r"trim_threshold=-1 refused; allowed: 0 to 2\*\*31 - 1"):
     runtime.tune_malloc(trim_threshold=-1)
+
+
+STAT = """cpu  2176469 7 149459 574936 1951 3 823 172437 11 13
+cpu0 1088000 3 74000 287000 900 1 400 86000 5 6
+intr 12345 0 0
+"""
+
+
+def test_cpu_times_reads_the_aggregate_cpu_line(tmp_path):
+  path = tmp_path / "stat"
+  path.write_text(STAT)
+  # steal is the 8th field; total sums the first 8 (guest and guest_nice are inside user, nice)
+  assert runtime.cpu_times(str(path)) == (172437, 2176469 + 7 + 149459 + 574936 + 1951 + 3
+                                          + 823 + 172437)
+  path.write_text("cpu  1 2 3 4 5 6 7\n")  # a kernel without the steal field
+  assert runtime.cpu_times(str(path)) is None
+  path.write_text("intr 1 2\n")
+  assert runtime.cpu_times(str(path)) is None
+  assert runtime.cpu_times(str(tmp_path / "absent")) is None
+  live = runtime.cpu_times()  # this machine's own (the project runs on Linux)
+  assert live is not None and 0 <= live[0] <= live[1]
+
+
+def test_steal_share_between_two_readings():
+  assert runtime.steal_share((100, 1000), (130, 1200)) == pytest.approx(0.15)
+  assert runtime.steal_share((100, 1000), (100, 1200)) == 0.0
+  assert runtime.steal_share((100, 1000), (300, 1200)) == 1.0
+  assert runtime.steal_share((100, 1000), (400, 1200)) == 1.0  # kept in [0, 1]
+  assert runtime.steal_share((100, 1000), (50, 1200)) == 0.0
+  assert runtime.steal_share(None, (100, 1000)) is None
+  assert runtime.steal_share((100, 1000), None) is None
+  assert runtime.steal_share((100, 1000), (100, 1000)) is None  # no tick between them
