@@ -10,7 +10,8 @@ env steps and wall-clock minutes (the run's `seconds` column, compile included) 
 such evaluation, then the same medians over all seeds, those that never got there counting as
 last (`time_to_success_all`: the figure to hold a target against), beside the run's clock
 (`results.clock_seeds`: how many seeds shared that clock; minutes compare only between runs
-with the same one). With two or more runs it then prints, per eval goal, each other run against the
+with the same one), and how much CPU time the machine's hypervisor took from each run
+(`results.steal_summary`, from metrics.csv's `steal` column). With two or more runs it then prints, per eval goal, each other run against the
 first: the difference in IQM final and best success (first minus other) with a bootstrap 95 %
 CI and the Mann-Whitney U test's p-value across seeds, and the time to success compared by a
 rank test (`results.time_to_success_difference`: seeds that never reached 0.8 rank last, both
@@ -202,6 +203,14 @@ def main(argv):
   if len(set(clocks)) > 1 or None in clocks:
     print("min to: these runs' clocks differ or are unknown, so their minutes do not compare; "
           "steps to does")
+  print("steal: the share of the machine's CPU time its hypervisor took, over each run's "
+        "blocks weighted by their seconds (metrics.csv's `steal`); minutes taken under it are "
+        "slower than the machine's own")
+  for label, rs in zip(labels, rows):
+    st = results.steal_summary(rs)
+    print(f"  {label:{w}s} " + ("not recorded (a run made before the column)" if st is None else
+                                f"mean {st['mean']:.1%}, max {st['max']:.1%} "
+                                f"over {st['blocks']} blocks"))
   if tails is not None:
     _print_tails(labels, summaries, tails, a.tail, w)
   if len(a.runs) > 1:

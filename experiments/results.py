@@ -211,6 +211,32 @@ def first_success(rows, goal_names, seeds, threshold: float = FIRST_SUCCESS_THRE
   return out
 
 
+def steal_summary(rows) -> dict | None:
+  """How much of the machine's CPU time its hypervisor took while a run's `seconds` counted:
+  metrics.csv's `steal` column (one share per seed and block) averaged over the blocks, each
+  weighted by its wall-clock seconds (a seed's first block from 0): {"mean", "max", "blocks"}.
+  None where no block has a reading (runs made before the column, or where /proc/stat could
+  not be read). Minutes to success taken under steal time are slower than the machine's own."""
+  by_seed = {}
+  for r in rows:  # one row per goal: a block is (seed, step)
+    if r.get("seconds") is not None:
+      by_seed.setdefault(r["seed"], {})[r["step"]] = (r["seconds"], r.get("steal"))
+  shares, weights = [], []
+  for blocks in by_seed.values():
+    before = 0.0
+    for step in sorted(blocks):
+      seconds, steal = blocks[step]
+      if steal is not None:
+        shares.append(steal)
+        weights.append(max(seconds - before, 0.0))
+      before = seconds
+  if not shares:
+    return None
+  w = np.asarray(weights)
+  mean = float(np.dot(shares, w) / w.sum()) if w.sum() > 0 else float(np.mean(shares))
+  return {"mean": mean, "max": float(max(shares)), "blocks": len(shares)}
+
+
 def clock_seeds(config: dict) -> int | None:
   """How many seeds ran at once on the wall clock that a run's `seconds` column counts, from
   its config.yaml: `seeds` for a vmapped run; 1 for a seed on its own (a seed process of

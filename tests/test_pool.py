@@ -290,3 +290,32 @@ def test_compare_tail_prints_each_seeds_held_success(tmp_path, capsys):
   assert "--tail 4: only 3 evaluations" in capsys.readouterr().err
   assert compare.main([a, "--out", str(tmp_path / "cmp"), "--tail", "0"]) == 2
   assert "--tail 0" in capsys.readouterr().err
+
+
+def test_steal_summary_weights_each_block_by_its_seconds():
+  rows = [{"step": step, "seconds": secs, "seed": seed, "goal": g, "success": 0.0, "steal": steal}
+          for seed, step, secs, steal in [(0, 100, 100.0, 0.0), (0, 200, 400.0, 0.3),
+                                          (1, 100, 100.0, None), (1, 200, 200.0, 0.1)]
+          for g in GOALS]  # a row per goal, one block per (seed, step)
+  st = results.steal_summary(rows)
+  # seed 0's blocks last 100 s and 300 s, seed 1's second 100 s (its first has no reading)
+  assert st["mean"] == pytest.approx((0.0 * 100 + 0.3 * 300 + 0.1 * 100) / 500)
+  assert st["max"] == 0.3 and st["blocks"] == 3
+  assert results.steal_summary([{**r, "steal": None} for r in rows]) is None
+
+
+def test_compare_prints_each_runs_steal(tmp_path, capsys):
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5]])  # no steal column, as before session 38
+  b = _run(tmp_path / "b", 1, [[0.2, 1.0]])
+  path = os.path.join(b, "metrics.csv")
+  rows = results.read_rows(path)
+  for r in rows:  # blocks of 1,000 s each: 0.1 then 0.3
+    r["steal"] = 0.1 if r["step"] == 100 else 0.3
+  results.write_csv(path, rows)
+  assert compare.main([a, b, "--out", str(tmp_path / "cmp")]) == 0
+  lines = capsys.readouterr().out.splitlines()
+  steal = lines[[l.startswith("steal:") for l in lines].index(True) + 1:][:2]
+  assert steal[0].split() == ["hiro", "(a)", "not", "recorded", "(a", "run", "made", "before",
+                              "the", "column)"]
+  assert steal[1].split() == ["hiro", "(b)", "mean", "20.0%,", "max", "30.0%", "over", "2",
+                              "blocks"]
