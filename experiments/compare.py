@@ -10,8 +10,9 @@ env steps and wall-clock minutes (the run's `seconds` column, compile included) 
 such evaluation, then the same medians over all seeds, those that never got there counting as
 last (`time_to_success_all`: the figure to hold a target against), beside the run's clock
 (`results.clock_seeds`: how many seeds shared that clock; minutes compare only between runs
-with the same one), and how much CPU time the machine's hypervisor took from each run
-(`results.steal_summary`, from metrics.csv's `steal` column). With two or more runs it then prints, per eval goal, each other run against the
+with the same one), the machine each run's minutes were measured on (`results.machines`, its machine.json), and
+how much CPU time the machine's hypervisor took from each run (`results.steal_summary`, from
+metrics.csv's `steal` column). With two or more runs it then prints, per eval goal, each other run against the
 first: the difference in IQM final and best success (first minus other) with a bootstrap 95 %
 CI and the Mann-Whitney U test's p-value across seeds, and the time to success compared by a
 rank test (`results.time_to_success_difference`: seeds that never reached 0.8 rank last, both
@@ -203,6 +204,12 @@ def main(argv):
   if len(set(clocks)) > 1 or None in clocks:
     print("min to: these runs' clocks differ or are unknown, so their minutes do not compare; "
           "steps to does")
+  print("machine: what each run's minutes were measured on (machine.json); minutes compare "
+        "between like machines")
+  for label, r in zip(labels, a.runs):
+    names = list(dict.fromkeys(results.describe_machine(m) for m in results.machines(r)))
+    print(f"  {label:{w}s} " + ("; ".join(names) if names else
+                                "not recorded (a run made before machine.json)"))
   print("steal: the share of the machine's CPU time its hypervisor took, over each run's "
         "blocks weighted by their seconds (metrics.csv's `steal`); minutes taken under it are "
         "slower than the machine's own")

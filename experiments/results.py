@@ -237,6 +237,45 @@ def steal_summary(rows) -> dict | None:
   return {"mean": mean, "max": float(max(shares)), "blocks": len(shares)}
 
 
+def machines(folder: str) -> list[dict]:
+  """The machines a run folder's minutes came from: its machine.json (experiments/run.py
+  appends one entry per start, hirl_jax.runtime.machine_info, and pool.py gathers its runs'),
+  or for a workers > 1 run its seeds' (seed-<i>/machine.json, each entry with its `seed`).
+  [] for a run made before machine.json, or where it cannot be read."""
+  def read(path):
+    try:
+      with open(path) as f:
+        entries = json.load(f)
+    except (OSError, ValueError):
+      return []
+    return entries if isinstance(entries, list) else []
+
+  own = os.path.join(folder, "machine.json")
+  if os.path.exists(own):
+    return read(own)
+  out, s = [], 0
+  while os.path.isdir(os.path.join(folder, f"seed-{s}")):
+    out += [{**e, "seed": s} for e in read(os.path.join(folder, f"seed-{s}", "machine.json"))]
+    s += 1
+  return out
+
+
+def describe_machine(entry: dict) -> str:
+  """One machine.json entry in words: 'AMD EPYC (family 25 model 17; avx2, avx512f), 2 cores,
+  jax 0.10.2', and where JAX ran elsewhere than on that CPU its backend and device, e.g.
+  ', on gpu (NVIDIA H100 80GB HBM3)'."""
+  cpu = entry.get("cpu") or "unknown CPU"
+  ids = (f"family {entry['cpu_family']} model {entry['cpu_model']}"
+         if entry.get("cpu_family") is not None and entry.get("cpu_model") is not None else "")
+  isa = ", ".join(entry.get("isa") or [])
+  inside = "; ".join(x for x in (ids, isa) if x)
+  cores, backend = entry.get("cores"), entry.get("backend")
+  return (cpu + (f" ({inside})" if inside else "")
+          + (f", {cores} core{'' if cores == 1 else 's'}" if cores is not None else "")
+          + (f", jax {entry['jax']}" if entry.get("jax") else "")
+          + (f", on {backend} ({entry.get('device')})" if backend not in (None, "cpu") else ""))
+
+
 def clock_seeds(config: dict) -> int | None:
   """How many seeds ran at once on the wall clock that a run's `seconds` column counts, from
   its config.yaml: `seeds` for a vmapped run; 1 for a seed on its own (a seed process of

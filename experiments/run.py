@@ -18,6 +18,10 @@ stopped run keeps what it had:
                             read while it is high are slower than the machine; empty where
                             /proc/stat has none), success, any-step success, return, final
                             distance, and the block's mean training losses
+  DIR/machine.json          what ran it, one entry per start (a resume adds one): the CPU's
+                            model and vector extensions, the cores, jax's versions, JAX's
+                            backend and device, and the env step it started from: minutes
+                            compare between like machines
   DIR/summary.json          {"final_success": {goal: [per seed]}, "best_success": {...},
                              "stats": mean, IQM and bootstrap 95 % CI of both across seeds}
   DIR/learning_curves.png   success vs steps, mean and CI across seeds, a panel per eval goal
@@ -40,6 +44,7 @@ this beats the vmap (`python benchmarks/seed_processes.py`); on an accelerator, 
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -49,7 +54,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from hirl_jax.runs import (ENV_DEFAULTS_ALLOWED, build_from_config, env_overrides_of,  # noqa: E402
                            from_checkpoint, latest_checkpoint, to_checkpoint)
-from hirl_jax.runtime import cpu_times, steal_share  # noqa: E402
+from hirl_jax.runtime import cpu_times, machine_info, steal_share  # noqa: E402
 from hirl_jax.train import QUICK_COMPILE, vmap_seeds  # noqa: E402
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
@@ -406,6 +411,37 @@ class _Plots:
     return False
 
 
+MACHINE_JSON = "machine.json"  # one entry per start of a run (record_machine)
+
+
+def record_machine(out: str, from_step: int) -> None:
+  """Appends this process's machine (`this_machine`) and the env step per seed it starts from
+  to out/machine.json, so that a run resumed elsewhere names every machine its minutes came
+  from. An unreadable machine.json is left as it is, with a warning: it is a
+  note beside the results, not one of them."""
+  import results
+  path = os.path.join(out, MACHINE_JSON)
+  entries = []
+  if os.path.exists(path):
+    try:
+      with open(path) as f:
+        entries = json.load(f)
+      if not isinstance(entries, list):
+        raise ValueError(f"a {type(entries).__name__}, not a list")
+    except (OSError, ValueError) as e:
+      print(f"run.py: {path} is unreadable ({e}); left as it is, this start not recorded",
+            file=sys.stderr)
+      return
+  results.write_json(path, entries + [{"from_step": from_step, **this_machine()}])
+
+
+def this_machine() -> dict:
+  """`hirl_jax.runtime.machine_info()` with JAX's backend and its first device's kind."""
+  import jax
+  return {**machine_info(), "backend": jax.default_backend(),
+          "device": jax.devices()[0].device_kind}
+
+
 def _write_results(cfg, out, rows, names, seeds, plots=True) -> dict:
   """metrics.csv, summary.json (over the first `seeds` seeds) and, with `plots`, both plots."""
   import results
@@ -437,6 +473,7 @@ def main_brax(cfg, blocks, out, t_start) -> int:
 
   with open(os.path.join(out, "config.yaml"), "w") as f:
     f.write(_config_text(cfg))
+  record_machine(out, 0)
   names = list(envs.TASKS[cfg.env].eval_goal_names)
   tb = results.TensorBoardLog(out, cfg.seeds) if "tensorboard" in loggers(cfg) else None
   written, plots = [0], _Plots()
@@ -650,6 +687,7 @@ def main(argv: list[str]) -> int:
     with open(os.path.join(out, "config.yaml"), "w") as f:
       f.write(_config_text(cfg))
     state = init(keys, hyper)
+  record_machine(out, start * cfg.eval_every)
   # Committed to one device like a restored state, so that a run and its resumption lower to
   # the same program: a resumed run loads it from the compilation cache instead of recompiling.
   state = jax.device_put(state, jax.devices()[0])

@@ -15,15 +15,23 @@ benchmarks do); elsewhere than glibc it does nothing.
 other guests (Linux's "steal" in /proc/stat): on a shared VM that time is lost to every process,
 so a wall-clock figure taken while it was high is slower than the machine. experiments/run.py
 writes the share for each block in metrics.csv's `steal` column.
+
+`machine_info()` describes the machine a process runs on (CPU model, its vector extensions, the
+cores the process may use, jax's versions): experiments/run.py keeps one entry per start of a
+run in its machine.json, since minutes to success compare only between like machines.
 """
 
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import importlib.metadata
+import os
 import platform
 
 PROC_STAT = "/proc/stat"
+CPUINFO = "/proc/cpuinfo"
+ISA_FLAGS = ("avx2", "avx512f", "amx_tile", "asimd", "sve")  # the matmul paths XLA:CPU picks from
 
 # glibc's mallopt parameters (malloc.h)
 M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD = -1, -2, -3
@@ -77,3 +85,37 @@ def steal_share(before: tuple[int, int] | None, after: tuple[int, int] | None) -
   if before is None or after is None or after[1] <= before[1]:
     return None
   return min(max((after[0] - before[0]) / (after[1] - before[1]), 0.0), 1.0)
+
+
+def machine_info(cpuinfo: str = CPUINFO) -> dict:
+  """What this process runs on: `cpu` (the model name), `cpu_family` and `cpu_model` (x86's
+  numbers, which tell CPUs of one name apart), `isa` (which of ISA_FLAGS the CPU reports),
+  `cores` (those this process may run on), `machine` (the architecture) and the `jax` and
+  `jaxlib` versions. Fields that /proc/cpuinfo lacks are None (`isa` empty): not Linux, or an
+  architecture that names them otherwise."""
+  fields = {}
+  try:
+    with open(cpuinfo) as f:
+      for line in f:
+        if not line.strip():
+          break  # the first processor's block describes them all
+        k, _, v = line.partition(":")
+        fields.setdefault(k.strip(), v.strip())
+  except OSError:
+    pass
+
+  def version(pkg):
+    try:
+      return importlib.metadata.version(pkg)
+    except importlib.metadata.PackageNotFoundError:
+      return None
+
+  flags = set(fields.get("flags", fields.get("Features", "")).split())
+  try:
+    cores = len(os.sched_getaffinity(0))
+  except (AttributeError, OSError):  # no affinity mask outside Linux
+    cores = os.cpu_count()
+  return {"cpu": fields.get("model name") or platform.processor() or None,
+          "cpu_family": fields.get("cpu family"), "cpu_model": fields.get("model"),
+          "isa": [f for f in ISA_FLAGS if f in flags], "cores": cores,
+          "machine": platform.machine() or None, "jax": version("jax"), "jaxlib": version("jaxlib")}

@@ -164,6 +164,8 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
   assert tb["train/critic_loss"] == [(2010, 0.0), (4020, 0.5)]
   for f in ("config.yaml", "learning_curves.png", "best_final.png"):
     assert (out / f).stat().st_size > 0, f
+  assert json.loads((out / "machine.json").read_text()) == [{"from_step": 0,
+                                                             **run.this_machine()}]
   assert compare.main([str(out), str(out), "--out", str(tmp_path / "cmp")]) == 0
 
 

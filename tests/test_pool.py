@@ -319,3 +319,41 @@ def test_compare_prints_each_runs_steal(tmp_path, capsys):
                               "the", "column)"]
   assert steal[1].split() == ["hiro", "(b)", "mean", "20.0%,", "max", "30.0%", "over", "2",
                               "blocks"]
+
+
+EPYC = {"from_step": 0, "cpu": "AMD EPYC", "cpu_family": "25", "cpu_model": "17",
+        "isa": ["avx2", "avx512f"], "cores": 2, "machine": "x86_64", "jax": "0.10.2",
+        "jaxlib": "0.10.2"}
+
+
+def test_machines_of_a_run_a_workers_run_and_a_pool(tmp_path, capsys):
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5]])  # made before machine.json
+  b = _run(tmp_path / "b", 1, [[0.2, 1.0]])
+  resumed_on = {**EPYC, "from_step": 100, "cpu": "Intel Xeon", "cpu_family": "6",
+                "cpu_model": "143", "isa": ["avx2"], "cores": 1}
+  results.write_json(os.path.join(b, "machine.json"), [EPYC, resumed_on])
+  assert results.machines(a) == [] and results.machines(b) == [EPYC, resumed_on]
+  assert results.describe_machine(EPYC) == "AMD EPYC (family 25 model 17; avx2, avx512f), 2 cores, jax 0.10.2"
+  assert results.describe_machine({}) == "unknown CPU"
+  assert results.describe_machine({**EPYC, "backend": "cpu", "device": "cpu"}) == (
+      results.describe_machine(EPYC))
+  assert results.describe_machine({**EPYC, "backend": "gpu", "device": "NVIDIA H100"}) == (
+      results.describe_machine(EPYC) + ", on gpu (NVIDIA H100)")
+  w = _run(tmp_path / "w", 2, [[0.2, 1.0], [0.8, 0.1]], workers=2)  # seeds in seed-<i>/
+  for s in (0, 1):
+    os.makedirs(os.path.join(w, f"seed-{s}"))
+    results.write_json(os.path.join(w, f"seed-{s}", "machine.json"), [{**EPYC, "cores": 1}])
+  assert results.machines(w) == [{**EPYC, "cores": 1, "seed": 0}, {**EPYC, "cores": 1, "seed": 1}]
+  assert compare.main([a, b, w, "--out", str(tmp_path / "cmp")]) == 0
+  lines = capsys.readouterr().out.splitlines()
+  at = [l.startswith("machine:") for l in lines].index(True)
+  assert lines[at + 1].split()[2:] == ["not", "recorded", "(a", "run", "made", "before",
+                                       "machine.json)"]
+  assert lines[at + 2].split(None, 2)[2] == ("AMD EPYC (family 25 model 17; avx2, avx512f), "
+                                              "2 cores, jax 0.10.2; Intel Xeon (family 6 model "
+                                              "143; avx2), 1 core, jax 0.10.2")
+  assert lines[at + 3].split(None, 2)[2] == ("AMD EPYC (family 25 model 17; avx2, avx512f), "
+                                              "1 core, jax 0.10.2")  # both seeds' machine once
+  assert pool.main([a, b, "--out", str(tmp_path / "p")]) == 0
+  gathered = json.loads((tmp_path / "p" / "machine.json").read_text())
+  assert gathered == [{"run": a}, {**EPYC, "run": b}, {**resumed_on, "run": b}]

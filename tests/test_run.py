@@ -81,6 +81,9 @@ def test_tiny_run_writes_every_file(tiny_run):
   for f in ("config.yaml", "learning_curves.png", "best_final.png"):
     assert (out / f).stat().st_size > 0, f
   assert sorted(os.listdir(out / "checkpoints")) == ["1", "2"]
+  # what ran it: one start, from step 0
+  assert json.loads((out / "machine.json").read_text()) == [{"from_step": 0,
+                                                             **run.this_machine()}]
 
 
 def test_plots_are_redrawn_at_the_end_and_at_most_every_plot_every_s(monkeypatch):
@@ -126,6 +129,22 @@ def test_steal_per_block(tiny_run):
     want = runtime.steal_share(CPU_READINGS[b], CPU_READINGS[b + 1])
     assert want is not None and 0.0 <= want <= 1.0
     assert {r["steal"] for r in rows if r["step"] == step} == {round(want, 4)}
+
+
+def test_record_machine_appends_and_leaves_an_unreadable_file_as_it_is(tmp_path, capsys):
+  run.record_machine(str(tmp_path), 0)
+  run.record_machine(str(tmp_path), 800)
+  here = run.this_machine()
+  assert {k: here[k] for k in runtime.machine_info()} == runtime.machine_info()
+  assert here["backend"] == "cpu" and here["device"] == "cpu"
+  assert json.loads((tmp_path / "machine.json").read_text()) == [{"from_step": 0, **here},
+                                                                 {"from_step": 800, **here}]
+  for text, words in (("{not json", "unreadable"), ('{"cpu": "x"}', "a dict, not a list")):
+    (tmp_path / "machine.json").write_text(text)
+    run.record_machine(str(tmp_path), 1600)
+    assert (tmp_path / "machine.json").read_text() == text
+    err = capsys.readouterr().err
+    assert "machine.json is unreadable" in err and words in err
 
 
 def test_first_success_on_known_rows():
@@ -315,6 +334,8 @@ def test_resume_continues_from_the_checkpoint(tiny_run, tmp_path, capsys):
   no_clock = lambda rows: [{k: v for k, v in r.items() if k not in CLOCK_COLUMNS}
                            for r in rows if r["step"] == "1600"]
   assert no_clock(new) == no_clock(ref)
+  # machine.json: the fresh run's start and the resumption's, from checkpoint 1's 800 steps
+  assert [m["from_step"] for m in json.loads((out / "machine.json").read_text())] == [0, 800]
   # a different config may not resume here, and a fresh run may not overwrite it
   assert run.main(TINY + ["algo=hiro", f"out={out}", "resume=true", "seed=1"]) == 2
   assert run.main(TINY + ["algo=hiro", f"out={out}"]) == 2

@@ -88,3 +88,42 @@ def test_steal_share_between_two_readings():
   assert runtime.steal_share(None, (100, 1000)) is None
   assert runtime.steal_share((100, 1000), None) is None
   assert runtime.steal_share((100, 1000), (100, 1000)) is None  # no tick between them
+
+
+X86 = """processor	: 0
+vendor_id	: AuthenticAMD
+cpu family	: 25
+model		: 17
+model name	: AMD EPYC
+flags		: fpu sse2 avx avx2 fma avx512f avx512bw
+
+processor	: 1
+vendor_id	: AuthenticAMD
+cpu family	: 25
+model		: 17
+model name	: another name the first block's wins over
+flags		: fpu
+"""
+ARM = """processor	: 0
+BogoMIPS	: 243.75
+Features	: fp asimd evtstrm sve
+CPU implementer	: 0x41
+"""
+
+
+def test_machine_info_reads_the_first_processor(tmp_path):
+  path = tmp_path / "cpuinfo"
+  path.write_text(X86)
+  m = runtime.machine_info(str(path))
+  assert (m["cpu"], m["cpu_family"], m["cpu_model"]) == ("AMD EPYC", "25", "17")
+  assert m["isa"] == ["avx2", "avx512f"]  # in ISA_FLAGS' order; avx and avx512bw not listed
+  assert m["cores"] == len(os.sched_getaffinity(0))
+  import jax
+  import jaxlib
+  assert (m["jax"], m["jaxlib"]) == (jax.__version__, jaxlib.__version__)
+  path.write_text(ARM)
+  m = runtime.machine_info(str(path))
+  assert m["isa"] == ["asimd", "sve"] and m["cpu_family"] is None and m["cpu_model"] is None
+  m = runtime.machine_info(str(tmp_path / "absent"))
+  assert m["isa"] == [] and m["cpu_family"] is None and m["cores"] >= 1
+  json.dumps(m)  # machine.json holds it as it is
