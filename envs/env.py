@@ -19,7 +19,7 @@ from flax import struct
 with contextlib.redirect_stdout(io.StringIO()):  # mjx prints that the optional warp backend is absent
   from mujoco import mjx
 
-from envs import collision, solver
+from envs import collision, mujoco_c, solver
 from envs.maze import Physics, build_xml
 from envs.tasks import MULTI_GOALS, Task
 
@@ -109,21 +109,28 @@ class MazeEnv:
     self.task, self.config = task, config
     if config.physics.solver not in ("mjx", "newton_exact"):
       raise ValueError(f"solver={config.physics.solver!r}; allowed: 'mjx', 'newton_exact'")
+    if config.physics.backend not in ("mjx", "mujoco_c"):
+      raise ValueError(f"backend={config.physics.backend!r}; allowed: 'mjx', 'mujoco_c'")
     self.mj_model = mujoco.MjModel.from_xml_string(build_xml(task, config.physics))
     if config.physics.solver_compact < 1:
       raise ValueError(f"solver_compact={config.physics.solver_compact}; allowed: an int >= 1")
-    if config.physics.solver == "newton_exact":
+    on_mjx = config.physics.backend == "mjx"
+    if on_mjx and config.physics.solver == "newton_exact":
       solver.check_supported(self.mj_model)
     if config.physics.collision not in ("mjx", "closed_form"):
       raise ValueError(f"collision={config.physics.collision!r}; allowed: 'mjx', 'closed_form'")
-    if config.physics.collision == "closed_form":
+    if on_mjx and config.physics.collision == "closed_form":
       collision.check_supported(self.mj_model)
+    self._c_stepper = None if on_mjx else mujoco_c.Stepper(self.mj_model, self.frame_skip)
     self.mjx_model = mjx.put_model(self.mj_model)
     self._data0 = mjx.make_data(self.mjx_model)
     # The robot is built first, so its qpos/qvel lead the state vectors; the block's follow.
     self._robot_nq = 15 if task.robot == "ant" else 2
     self._robot_nv = 14 if task.robot == "ant" else 2
     self._ctrl_range = jnp.asarray(self.mj_model.actuator_ctrlrange)
+    forward = mujoco.MjData(self.mj_model)
+    mujoco.mj_forward(self.mj_model, forward)
+    self._point_z = float(forward.xpos[1, 2])  # the point mass slides in x, y at a fixed height
     self.eval_goal_names = task.eval_goal_names
     self.eval_goals = jnp.asarray([g for _, g in task.eval_goals], dtype=jnp.float32)
 
@@ -199,8 +206,11 @@ class MazeEnv:
     """One control step: `frame_skip` physics steps, the task reward (-||pos - goal||, or with
     reward="sparse" -1 outside success_radius and 0 inside), `episode_length` steps' limit."""
     ctrl = jnp.clip(action, self.action_low, self.action_high)
-    data = state.data.replace(ctrl=ctrl)
-    data = jax.lax.fori_loop(0, self.frame_skip, lambda _, d: self._physics_step(d), data)
+    if self._c_stepper is not None:
+      data = mujoco_c.physics_step(self._c_stepper, state.data, ctrl)
+    else:
+      data = state.data.replace(ctrl=ctrl)
+      data = jax.lax.fori_loop(0, self.frame_skip, lambda _, d: self._physics_step(d), data)
     step = state.info["step"] + 1
     goal = state.info["goal"]
     dist = self._distance(data, goal)
@@ -230,7 +240,7 @@ class MazeEnv:
     """The robot's x, y, z (the point mass reports its fixed height)."""
     if self.task.robot == "ant":
       return state.data.qpos[:3]
-    return jnp.concatenate([state.data.qpos[:2], state.data.xpos[1, 2:3]])
+    return jnp.concatenate([state.data.qpos[:2], jnp.full((1,), self._point_z, jnp.float32)])
 
 
 def _field_names(cls) -> list[str]:
@@ -245,7 +255,9 @@ def default_physics(task: Task) -> Physics:
 
 
 def make_config(task: Task, **overrides) -> EnvConfig:
-  """EnvConfig from flat overrides; physics fields may be given by name (integrator="RK4")."""
+  """EnvConfig from flat overrides; physics fields may be given by name (integrator="RK4"), on
+  top of `physics`: a `Physics`, "default" (the task's MJX default) or "reference" (SPEC's
+  physics, `REFERENCE_PHYSICS`; with backend="mujoco_c" it trains at MuJoCo C's speed)."""
   env_keys = [k for k in _field_names(EnvConfig) if k != "physics"]
   phys_keys = _field_names(Physics)
   unknown = sorted(set(overrides) - set(env_keys) - set(phys_keys) - {"physics"})
@@ -260,5 +272,11 @@ def make_config(task: Task, **overrides) -> EnvConfig:
     if not ok:
       raise ValueError(f"env override {k}={v!r}: expected {want.__name__}")
   physics = overrides.pop("physics", None) or default_physics(task)
+  if isinstance(physics, str):  # a preset by name, as a run's config can give it
+    presets = {"default": default_physics(task), "reference": REFERENCE_PHYSICS}
+    if physics not in presets:
+      raise ValueError(f"env override physics={physics!r}; allowed: a Physics, or one of "
+                       f"{sorted(presets)}")
+    physics = presets[physics]
   physics = dataclasses.replace(physics, **{k: overrides.pop(k) for k in phys_keys if k in overrides})
   return EnvConfig(physics=physics, **overrides)

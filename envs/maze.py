@@ -57,6 +57,10 @@ class Physics:
   # SPEC's 0.02 s the 0.02 acts as 0.04: with a smaller timestep, 0.04 keeps the same contacts.
   solref_timeconst: float = 0.02
   eulerdamp: bool = True  # Euler: joint damping implicit (MuJoCo's default) or explicit
+  # Which simulator steps the model inside the jitted program: "mjx" (the default), or
+  # "mujoco_c", MuJoCo C through a host callback (envs/mujoco_c.py; CPU only), which uses its
+  # own collision functions and solver, whatever `solver` and `collision` say.
+  backend: str = "mjx"
 
 
 def _fmt(v) -> str:

@@ -24,8 +24,9 @@ class Sim:
   that test compares `reset` and `reset_lazy`, two programs, bit for bit, which unoptimised
   code does not give (one qvel element an ulp apart, measured)."""
 
-  def __init__(self, name):
-    self.env = env = shared_envs.env(name)  # test_faithful.py's env object: see the vmap test
+  def __init__(self, name, env=None):
+    # test_faithful.py's env object unless given one: see the vmap test
+    self.env = env = env or shared_envs.env(name)
     self.reset = jax.jit(env.reset_lazy)
 
     def rollout(state, action, xfrc):
@@ -269,6 +270,36 @@ def test_push_block_moves_only_when_pushed():
   pushed, _ = s.run(near, force={"torso": (0.0, 12.0, 0.0)})
   assert float(pushed.data.qpos[-1]) > 1.0  # the block's y slide
   assert abs(float(pushed.data.qpos[-2])) < 0.5  # hardly any x motion
+
+
+def solve_push_by_pushing(s: Sim):
+  """Push's solution, the ant's body doing the pushing (a 12 N force on its torso standing in for
+  a gait): from the block's left (-7, 8) it shoves the block right, into the cell at (8, 8), then
+  from (0, 6) walks up the corridor the block had closed. Returns the block's x, y slides after
+  the shove and the torso's x, y, z at the end. The same walk up, with the block left in place,
+  shoves the block up into the corridor instead (Push's trap): returns where that ant ends too."""
+  torso = lambda f: {"torso": f}
+  state = s.reset(KEY)
+  shoved = s.place(state, [-7.0, 8.0])
+  for _ in range(3):  # 15 s
+    shoved, _ = s.run(shoved, force=torso((12.0, 0.0, 0.0)))
+  block = np.asarray(shoved.data.qpos[-2:])
+  up, trapped = s.place(shoved, [0.0, 6.0]), s.place(state, [0.0, 2.5])
+  for _ in range(2):  # 10 s
+    up, pos = s.run(up, force=torso((0.0, 12.0, 0.0)))
+    trapped, pos_trapped = s.run(trapped, force=torso((0.0, 12.0, 0.0)))
+  return block, np.asarray(pos[-1]), np.asarray(pos_trapped[-1])
+
+
+def check_push_solved(block, end, trapped):
+  assert 7.5 < block[0] < 8.3 and abs(block[1]) < 0.3  # the block slid to the wall at x 12
+  assert np.linalg.norm(end[:2] - np.array([0.0, 19.0])) < 5.0  # Push's success at (0, 19)
+  # held behind the block it pushed up the corridor, to its slide's end (lower face at y 12)
+  assert trapped[1] < 12.0 - 0.25
+
+
+def test_push_solved_by_the_ant_pushing_the_block_aside():
+  check_push_solved(*solve_push_by_pushing(sim("antpush")))
 
 
 def test_fall_block_bridges_the_chasm():
