@@ -303,7 +303,12 @@ def test_push_solved_by_the_ant_pushing_the_block_aside():
 
 
 def test_fall_block_bridges_the_chasm():
-  s = sim("antfall")
+  check_fall_bridge(sim("antfall"))
+
+
+def check_fall_bridge(s: Sim):
+  """Fall's block, shoved into the chasm, becomes a bridge the ant stands on; the platform holds
+  the ant where there is one."""
   state = s.reset(KEY)
   # Shove the block (not the ant) in +y: it slides to its limit over the chasm ...
   shoved, _ = s.run(state, force={"block": (0.0, 2.0, 0.0)})

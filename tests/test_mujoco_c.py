@@ -21,7 +21,7 @@ import envs
 from envs import mujoco_c
 from envs.reference import (REF_N, REF_STEPS, disagreements, random_inputs, reference_model,
                             rollout_c, rollout_mjx)
-from test_envs import Sim, check_push_solved, solve_push_by_pushing
+from test_envs import Sim, check_fall_bridge, check_push_solved, solve_push_by_pushing
 
 
 @pytest.fixture(scope="module")
@@ -55,12 +55,19 @@ def test_steps_are_mujoco_c_on_the_env_model(push):
   assert np.abs(ours - short).max() > 1e-2
 
 
-def test_reads_like_the_reference_physics(push):
-  states, actions = random_inputs(push, jax.random.PRNGKey(1), REF_N, REF_STEPS)
-  ref = reference_model(push)
+@pytest.mark.parametrize("name", ["antmaze", "antpush", "antfall"])
+def test_reads_like_the_reference_physics(name):
+  env = envs.make(name, backend="mujoco_c")
+  states, actions = random_inputs(env, jax.random.PRNGKey(1), REF_N, REF_STEPS)
+  ref = reference_model(env)
   c_pos = rollout_c(ref, np.asarray(states.data.qpos), np.asarray(states.data.qvel),
-                    np.asarray(actions, np.float64), round(push.dt / ref.opt.timestep))
-  assert disagreements(rollout_mjx(push, states, actions), c_pos) == []
+                    np.asarray(actions, np.float64), round(env.dt / ref.opt.timestep))
+  assert disagreements(rollout_mjx(env, states, actions), c_pos) == []
+
+
+def test_fall_block_bridges_the_chasm():
+  """test_envs.py's block, platform and chasm checks of Fall, in C."""
+  check_fall_bridge(Sim("antfall", envs.make("antfall", backend="mujoco_c")))
 
 
 def test_push_solved_by_the_ant_pushing_the_block_aside(push):
@@ -68,7 +75,8 @@ def test_push_solved_by_the_ant_pushing_the_block_aside(push):
   check_push_solved(*solve_push_by_pushing(Sim("antpush", push)))
 
 
-def test_an_unstable_step_comes_back_as_nan(push):
+def test_an_unstable_step_comes_back_as_nan(push, tmp_path, monkeypatch):
+  monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT here
   step = mujoco_c.Stepper(push.mj_model, push.frame_skip)
   m = push.mj_model
   qpos = np.tile(m.qpos0, (2, 1)).astype(np.float32)
