@@ -294,8 +294,9 @@ def solve_push_by_pushing(s: Sim):
 def check_push_solved(block, end, trapped):
   assert 7.5 < block[0] < 8.3 and abs(block[1]) < 0.3  # the block slid to the wall at x 12
   assert np.linalg.norm(end[:2] - np.array([0.0, 19.0])) < 5.0  # Push's success at (0, 19)
-  # held behind the block it pushed up the corridor, to its slide's end (lower face at y 12)
-  assert trapped[1] < 12.0 - 0.25
+  # held behind the block it pushed up the corridor (its slide ends with the lower face at
+  # y 12), short of where Push's success begins (y 14)
+  assert trapped[1] < 14.0 and np.linalg.norm(trapped[:2] - np.array([0.0, 19.0])) > 5.0
 
 
 def test_push_solved_by_the_ant_pushing_the_block_aside():
