@@ -1,7 +1,7 @@
 """MuJoCo C as the physics of a jitted program: `jax.pure_callback` into `mujoco.mj_step`.
 
-On a CPU, MuJoCo C steps the ant tasks' models several times faster per core than MJX does
-(benchmarks/task_speed.py), and it is the reference simulator. `physics_step` runs one control
+It is the reference simulator, and on a CPU it trains the ant tasks faster than MJX
+(benchmarks/task_speed.py measures by how much under `schedule=fast`). `physics_step` runs one control
 step (`frame_skip` physics steps) of a batch of envs in C, from the state the jitted program
 carries: qpos, qvel, the solver's warm start, time and the controls. The model is the one the
 env built, so only the simulator differs from MJX's: MuJoCo's own collision functions and its

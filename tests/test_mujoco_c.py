@@ -103,3 +103,15 @@ def test_reference_physics_by_name_steps_the_reference_model():
   with pytest.raises(ValueError, match=r"physics='fast'; allowed: a Physics, or one of "
                                        r"\['default', 'reference'\]"):
     envs.make("antpush", physics="fast")
+
+
+def test_point_mass_position_is_the_same_on_both_simulators():
+  """`position` reads the point mass's fixed height from the model, not from `data.xpos`, which
+  MuJoCo C does not write back into the state."""
+  pos = []
+  for backend in ("mjx", "mujoco_c"):
+    env = envs.make("pointmaze", backend=backend)
+    state = env.step(env.reset_lazy(jax.random.PRNGKey(0)), np.array([1.0, 0.0], np.float32))
+    pos.append(np.asarray(env.position(state)))
+  np.testing.assert_allclose(pos[0], pos[1], atol=1e-4)
+  assert pos[0][2] > 0.0
