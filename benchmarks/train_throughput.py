@@ -5,8 +5,9 @@ cold compile time and peak memory.
         [--iters 20] [--windows 3] [--algo hiro,hirl] [--set key=value ...] [--rss]
         [--no-compile] [--no-tune-malloc]
 
-`--set` takes TrainConfig fields, and `env.KEY=value` for the env (`envs.make` overrides, e.g.
-`--set env.timestep=0.02 --set env.solref_timeconst=0.02`, Maze's physics before session 36).
+`--set` takes the algorithm's settings and TrainConfig's (`algos.setting_names`), and
+`env.KEY=value` for the env (`envs.make` overrides, e.g. `--set env.timestep=0.02 --set
+env.solref_timeconst=0.02`, Maze's physics before env_defaults=3).
 
 For each task and seed count it times `iters` training iterations (collection and every update
 the paper's schedule owes, no evaluation) inside one jitted scan, then the updates alone, and
@@ -41,7 +42,8 @@ import numpy as np  # noqa: E402
 
 import envs  # noqa: E402
 from hirl_jax.runtime import tune_malloc  # noqa: E402
-from hirl_jax.train import Hyper, TrainConfig, config_for_algo, make_train, vmap_seeds  # noqa: E402
+from hirl_jax import algos  # noqa: E402
+from hirl_jax.train import Hyper, make_train, vmap_seeds  # noqa: E402
 
 # Task settings for the benchmark: each task's runner config (experiments/configs/env).
 TASK_CFG = {
@@ -69,22 +71,25 @@ def update_flops(tr) -> float:
 
   lo, a_lo = level(tr.lo_nets, tr.n_lo_updates)
   total = lo
+  algo = tr.algo
   if cfg.hierarchical:
     hi, _ = level(tr.hi_nets, tr.n_hi_updates)
+    total += hi
+  if isinstance(algo, algos.Hiro) and algo.relabel:
     n = tr.lo_nets
-    k = 2 + cfg.correction_random  # hiro.correction_candidates: stored goal, s_{t+c} - s_t, draws
+    k = 2 + algo.correction_random  # hiro.correction_candidates: stored goal, s_{t+c} - s_t, draws
     rows = b * k * cfg.c  # the correction's forward pass: k candidates x c steps
-    if cfg.shared_first_layer:  # first layer on b c per-step rows and b k per-candidate rows
+    if algo.shared_first_layer:  # first layer on b c per-step rows and b k per-candidate rows
       first = 2 * n.hidden[0] * (b * cfg.c * n.obs_size + b * k * len(tr.dims))
       one = first + rows * mlp_flops([*n.hidden, n.action_size])
     else:
       one = rows * a_lo
-    total += hi + (tr.n_hi_updates * one if cfg.relabel else 0)
-    if cfg.student:  # train._high_updates_with_student: the student's own TD3 steps, plus the
-      h = tr.hi_nets  # teacher's twin Q and actor on its batch (eq. 9, eq. 6)
-      c_hi = mlp_flops([h.obs_size + h.action_size, *h.hidden, 1])
-      a_hi = mlp_flops([h.obs_size, *h.hidden, h.action_size])
-      total += hi + b * (tr.n_hi_updates * 2 * c_hi + tr.n_hi_updates // cfg.policy_delay * a_hi)
+    total += tr.n_hi_updates * one
+  if isinstance(algo, algos.HiRL):  # algos.HiRL.update_high: the student's own TD3 steps, plus
+    h = tr.hi_nets  # the teacher's twin Q and actor on its batch (eq. 9, eq. 6)
+    c_hi = mlp_flops([h.obs_size + h.action_size, *h.hidden, 1])
+    a_hi = mlp_flops([h.obs_size, *h.hidden, h.action_size])
+    total += hi + b * (tr.n_hi_updates * 2 * c_hi + tr.n_hi_updates // cfg.policy_delay * a_hi)
   return float(total)
 
 
@@ -122,16 +127,16 @@ def build(task, algo, sets):
     if k.startswith("env."):  # an envs.make override, e.g. env.timestep=0.02
       env_kw[k[4:]] = json.loads(v)
       continue
-    kw[k] = type(getattr(TrainConfig(), k))(json.loads(v)) if not isinstance(
-        getattr(TrainConfig(), k), tuple) else tuple(json.loads(v))
+    default = algos.setting_default(algo, k)
+    kw[k] = tuple(json.loads(v)) if isinstance(default, tuple) else type(default)(json.loads(v))
   env = envs.make(task, **env_kw)
   steps = 2 * 10 * kw.get("num_envs", 1)
   total = steps
-  if config_for_algo(algo).student:  # a (nominal) budget that one student phase fits, which
+  if isinstance(algos.get_algo(algo), algos.HiRL):  # a (nominal) budget that one phase fits, which
     total = 2 * steps                # the config requires; the student's updates run at every t
     kw = {"t_init": steps, "t_student": steps, **kw}
-  cfg = config_for_algo(algo, total_steps=total, eval_every=steps, eval_episodes=1,
-                        warmup_steps=0, **kw)
+  cfg = algos.train_config(algo, total_steps=total, eval_every=steps, eval_episodes=1,
+                           warmup_steps=0, **kw)
   hyper = spec["hyper"] or Hyper()
   return env, make_train(env, cfg), hyper
 
@@ -148,9 +153,11 @@ def run_case(task, algo, seeds, iters, sets, windows=3):
     its = jnp.arange(iters)
     return jax.lax.scan(vmap_seeds(tr.iteration), st, its)[0]
 
+  t_phase = getattr(tr.algo, "t_init", 0)  # inside HiRL's student phase (build's t_init)
+
   def updates_only(st):
     def body(s, k):
-      s2, _ = vmap_seeds(lambda s, k: tr._update(s, k, tr.cfg.t_init), (0, 0))(
+      s2, _ = vmap_seeds(lambda s, k: tr._update(s, k, t_phase), (0, 0))(
           s, jax.random.split(k, seeds))
       return s2, None
     return jax.lax.scan(body, st, jax.random.split(jax.random.PRNGKey(1), iters))[0]
@@ -190,7 +197,7 @@ def main():
   p.add_argument("--iters", type=int, default=20)
   p.add_argument("--algo", default="hiro,hirl", help="comma-separated; the first is the peer")
   p.add_argument("--set", action="append", default=[],
-                 help="TrainConfig field=json value, or env.KEY=json value for envs.make")
+                 help="setting=json value (algos.setting_names), or env.KEY=json value")
   p.add_argument("--rss", action="store_true", help="peak RSS per case, each in a fresh process")
   p.add_argument("--no-compile", action="store_true", help="skip the cold-compile figures")
   p.add_argument("--no-tune-malloc", action="store_true",
@@ -205,7 +212,7 @@ def main():
     c = json.loads(a.case)
     print(json.dumps(run_case(c["task"], c["algo"], c["seeds"], a.iters, a.set, a.windows)))
     return
-  algos = a.algo.split(",")
+  names = a.algo.split(",")
   big, small = matmul_peaks()
   print(f"matmul peak (1024^3 f32): {big / 1e9:.1f} GFLOP/s; "
         f"batch-100 300x300 chain: {small / 1e9:.1f} GFLOP/s ({small / big:.0%} of peak)")
@@ -213,7 +220,7 @@ def main():
         f"{'% peak':>6s} {'% chain':>7s} {'upd share':>9s} {'compile s':>9s} {'RSS MB':>7s}")
   for task in a.envs.split(","):
     res = {}
-    for algo in algos:
+    for algo in names:
       for seeds in (int(s) for s in a.seeds.split(",")):
         if a.rss:
           case = json.dumps({"task": task, "algo": algo, "seeds": seeds})
@@ -235,16 +242,16 @@ def main():
           # 10 runs of 1 seed on this machine take 10x one run's time: compare total env steps/s
           print(f"{'':10s} {algo}: {seeds} seeds vmapped vs {seeds} runs of 1 seed: "
                 f"{r['sps_per_seed'] * seeds / one['sps_per_seed']:.2f}x the total env steps/s")
-    for algo in algos[1:]:
+    for algo in names[1:]:
       for seeds in (int(s) for s in a.seeds.split(",")):
-        peer, r = res[algos[0], seeds], res[algo, seeds]
+        peer, r = res[names[0], seeds], res[algo, seeds]
         print(f"{task}: {algo} costs {peer['sps_per_seed'] / r['sps_per_seed']:.2f}x "
-              f"{algos[0]}'s time per env step at {seeds} seed(s)")
+              f"{names[0]}'s time per env step at {seeds} seed(s)")
   if not a.no_compile:
     for task in a.envs.split(","):
       s = int(a.seeds.split(",")[0])
-      print(f"cold compile of the whole train program, {task}, {algos[0]}, {s} seed(s): "
-            f"{cold_compile(task, algos[0], s, a.set):.1f} s")
+      print(f"cold compile of the whole train program, {task}, {names[0]}, {s} seed(s): "
+            f"{cold_compile(task, names[0], s, a.set):.1f} s")
 
 
 if __name__ == "__main__":

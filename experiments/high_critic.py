@@ -27,7 +27,7 @@ def probe(out: str, seed: int = 0, grid: int = 5) -> list[dict]:
 
   pol = runs.load_policy(out, seed)
   if not pol.hierarchical:
-    raise ValueError(f"{out!r}: algo {pol.trainer.cfg.algo if pol.trainer else 'brax'} has no "
+    raise ValueError(f"{out!r}: algo {pol.trainer.algo.name if pol.trainer else 'brax'} has no "
                      "high level to probe")
   tr, st, env = pol.trainer, pol.state, pol.env
   nets = tr.hi_nets

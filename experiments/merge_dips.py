@@ -40,10 +40,17 @@ import results  # noqa: E402
 
 def run_merge_steps(c: dict) -> list[int]:
   """The merge steps of a run from its config.yaml (as a dict): `Trainer.merge_steps` of the
-  trainer the runner builds from it (its budget is `steps` rounded up to whole eval blocks)."""
-  from hirl_jax import runs
+  trainer the runner builds from it (its budget is `steps` rounded up to whole eval blocks). For
+  a run without phases (HIRO, a control) they are where HiRL's would be with the config's
+  train.t_init and train.t_student."""
+  from hirl_jax import algos, runs
   _, trainer, _, _ = runs.build_from_config(c)
-  return list(trainer.merge_steps)
+  if trainer.merge_steps or not trainer.cfg.hierarchical:
+    return list(trainer.merge_steps)
+  t = c["train"]
+  hirl = algos.get_algo("hirl")
+  hirl = type(hirl)(t_init=t.get("t_init", hirl.t_init), t_student=t.get("t_student", hirl.t_student))
+  return list(hirl.merge_steps(trainer.cfg.total_steps))
 
 
 def by_offset(rows, merges, goals, every=None) -> dict:

@@ -45,14 +45,14 @@ def merged_evaluations(trainer, st, betas, key, repeats=1) -> dict:
 
 def phase_of(trainer, hyper, steps: int) -> str:
   """Where env step `steps` falls in the run's phases, and the β of that phase's merge."""
-  cfg = trainer.cfg
+  a = trainer.algo
   ends = trainer.merge_steps
   for k, end in enumerate(ends, 1):
-    if end - cfg.t_student <= steps < end:
-      return (f"phase {k} of {len(ends)}, {steps - (end - cfg.t_student)} of its "
-              f"{cfg.t_student} steps done; its merge at {end} uses beta "
-              f"{float(trainer.merge_beta(k, hyper)):.3g}")
-  return (f"not inside a phase (phases run from {cfg.t_init} to {ends[-1] if ends else '-'}): "
+    if end - a.t_student <= steps < end:
+      return (f"phase {k} of {len(ends)}, {steps - (end - a.t_student)} of its "
+              f"{a.t_student} steps done; its merge at {end} uses beta "
+              f"{float(trainer.algo.merge_beta(k, hyper, trainer.n_phases)):.3g}")
+  return (f"not inside a phase (phases run from {a.t_init} to {ends[-1] if ends else '-'}): "
           f"the student is not one a merge would use")
 
 

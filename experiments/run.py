@@ -101,8 +101,30 @@ def compose(overrides: list[str]):
     OmegaConf.resolve(cfg)
   except (HydraException, OmegaConfBaseException, ValueError, TypeError) as e:
     lines = str(e).strip().splitlines() or [type(e).__name__]
+    _explain_train_key(lines[0], overrides)
     raise UsageError(lines[0]) from None
   return cfg
+
+
+def _explain_train_key(error: str, overrides: list[str]) -> None:
+  """A UsageError that says why Hydra could not override `train.KEY`: not a setting of the
+  algorithm (with the allowed ones), or one its name fixes (hiro_norelabel's relabel)."""
+  import yaml
+
+  from hirl_jax import algos
+  kv = dict(o.split("=", 1) for o in overrides)
+  bad = [k for k in kv if k.startswith("train.") and error == f"Could not override '{k}'."]
+  if not bad:
+    return
+  key, name = bad[0][len("train."):], kv.get("algo", "hiro")
+  if name not in algos.names():
+    return
+  value = yaml.safe_load(kv[bad[0]])
+  try:
+    algos.train_config(name, **{key: value})
+  except ValueError as e:
+    raise UsageError(f"train.{e}") from None
+  raise UsageError(f"train.{key}={value!r}: algo={name} has it from its name; leave it out")
 
 
 def _typed(key, value, default):
@@ -238,14 +260,22 @@ def build(cfg):
   """(env, Trainer, Hyper, n_blocks) from a composed config; UsageError on bad values."""
   from omegaconf import OmegaConf
 
-  from hirl_jax.train import TrainConfig
+  from hirl_jax import algos
 
   _check_common(cfg)
   train_kw = OmegaConf.to_container(cfg.train)
   hyper_kw = OmegaConf.to_container(cfg.hyper)
-  defaults = TrainConfig()
+  try:
+    algos.get_algo(cfg.algo)
+  except ValueError as e:
+    raise UsageError(str(e)) from None
   for k, v in train_kw.items():
-    train_kw[k] = _typed(f"train.{k}", v, getattr(defaults, k))
+    try:
+      default = algos.setting_default(cfg.algo, k)
+    except KeyError:
+      raise UsageError(f"train.{k}={v!r}: not a setting of algo={cfg.algo}; allowed: "
+                       f"{algos.setting_names(cfg.algo)}") from None
+    train_kw[k] = _typed(f"train.{k}", v, default)
   for level in ("lo", "hi"):
     for k, v in hyper_kw[level].items():
       hyper_kw[level][k] = _typed(f"hyper.{level}.{k}", v, 0.0)
@@ -312,10 +342,10 @@ def _config_text(cfg) -> str:
 
 def _same_config(path: str, cfg) -> bool:
   """Whether cfg may resume the run whose config.yaml is at path: the same config but for
-  NOT_COMPARED and EXTENDABLE, and with any of results.ADDED_KEYS it lacks at their old value."""
+  NOT_COMPARED and EXTENDABLE, the old config read as results.as_current gives it."""
   import results
   from omegaconf import OmegaConf
-  old = results.with_added_keys(OmegaConf.to_container(OmegaConf.load(path)))
+  old = results.as_current(OmegaConf.to_container(OmegaConf.load(path)))
   for k in NOT_COMPARED + EXTENDABLE:
     old.pop(k, None)
   return old == _config_dict(cfg, for_comparing=True)
@@ -326,18 +356,16 @@ def _check_extension(cfg, tc, old_steps: int) -> None:
   where the number of its phases stays the same: that number, and with it each merge's beta
   and where the last phase ends, follows from the budget (TrainConfig.n_phases), so more phases
   would change what the finished blocks ought to have computed."""
-  if not tc.student:
-    return
   import dataclasses
   was = dataclasses.replace(tc, total_steps=-(-old_steps // cfg.eval_every) * cfg.eval_every)
   if was.n_phases == tc.n_phases:
     return
-  n, e = was.n_phases, cfg.eval_every
-  low, top = tc.t_init + n * tc.t_student, (tc.t_init + (n + 1) * tc.t_student - 1) // e * e
+  a, n, e = tc.algo, was.n_phases, cfg.eval_every
+  low, top = a.t_init + n * a.t_student, (a.t_init + (n + 1) * a.t_student - 1) // e * e
   raise UsageError(
       f"resume=true: steps={cfg.steps}: algo={cfg.algo} would run {tc.n_phases} student "
       f"phases, not the {was.n_phases} that steps={old_steps} planned (train.t_init="
-      f"{tc.t_init}, train.t_student={tc.t_student}), and each merge's beta follows that "
+      f"{a.t_init}, train.t_student={a.t_student}), and each merge's beta follows that "
       f"count; allowed: steps from {low} to {top}, which keep {n} phases, or a fresh run "
       f"with the new steps")
 
@@ -354,7 +382,7 @@ def prepare_out(cfg, tc=None) -> str:
     if not _same_config(cfg_path, cfg):
       import results
       from omegaconf import OmegaConf
-      was = results.with_added_keys(OmegaConf.to_container(OmegaConf.load(cfg_path)))
+      was = results.as_current(OmegaConf.to_container(OmegaConf.load(cfg_path)))
       if was.get("env_defaults") != cfg.env_defaults and _same_config(
           cfg_path, OmegaConf.merge(cfg, {"env_defaults": was.get("env_defaults")})):
         v = was.get("env_defaults")

@@ -82,7 +82,8 @@ def build_from_config(c: dict):
   Values are taken as given (experiments/run.py checks them first); lists become tuples."""
   import envs
   from hirl_jax.agent import TD3Hyper
-  from hirl_jax.train import Hyper, TrainConfig, make_train
+  from hirl_jax import algos
+  from hirl_jax.train import Hyper, make_train
 
   train_kw = {k: tuple(v) if isinstance(v, list) else v for k, v in c["train"].items()}
   # configs written before HAC's critics had an initialisation offset (session 16) had none
@@ -90,8 +91,8 @@ def build_from_config(c: dict):
   hyper_kw = dict(c["hyper"])
   env = envs.make(c["env"], **env_overrides_of(c))
   blocks = -(-c["steps"] // c["eval_every"])  # the budget rounded up to whole eval blocks
-  tc = TrainConfig(algo=c["algo"], total_steps=blocks * c["eval_every"],
-                   eval_every=c["eval_every"], eval_episodes=c["eval_episodes"], **train_kw)
+  tc = algos.train_config(c["algo"], total_steps=blocks * c["eval_every"],
+                          eval_every=c["eval_every"], eval_episodes=c["eval_episodes"], **train_kw)
   trainer = make_train(env, tc)
   hyper = Hyper(lo=TD3Hyper(**hyper_kw.pop("lo")), hi=TD3Hyper(**hyper_kw.pop("hi")), **hyper_kw)
   return env, trainer, hyper, blocks

@@ -24,9 +24,10 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import quick  # noqa: E402
 from doubles import FreePointMaze  # noqa: E402
-from hirl_jax.train import config_for_algo, make_train  # noqa: E402
+from hirl_jax import algos  # noqa: E402
+from hirl_jax.train import make_train  # noqa: E402
 
-CONFIG = config_for_algo
+CONFIG = algos.train_config
 
 ALGOS = ("td3", "hac", "hiro", "hiro_norelabel", "hirl", "hirl_norelabel", "hirl_noex")
 PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "golden_runs.json")

@@ -11,7 +11,8 @@ import quick
 from doubles import FreePointMaze
 from hirl_jax import hac, td3
 from hirl_jax.agent import Batch, TD3Hyper, TD3Nets, td3_init, td3_target
-from hirl_jax.train import Hyper, config_for_algo, make_train
+from hirl_jax import algos
+from hirl_jax.train import Hyper, make_train
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                                 "experiments"))
@@ -58,7 +59,7 @@ def test_future_index_stays_in_the_same_env_and_attempt():
 
 def _trainer(**kw):
   env = FreePointMaze(episode_length=100)  # the point maze's test double (tests/doubles.py)
-  cfg = config_for_algo("hac", **{**dict(
+  cfg = algos.train_config("hac", **{**dict(
       total_steps=1_600, eval_every=800, warmup_steps=400, eval_episodes=2, batch_size=64,
       buffer_size=2_000, hidden_lo=(32, 32), hidden_hi=(32, 32), num_envs=2,
       update_ratio=0.5), **kw})
@@ -72,7 +73,7 @@ def test_hac_batches_from_collected_segments():
   for i in range(3):
     st = seg(st, jax.random.PRNGKey(i))
   lo = jax.tree.map(np.asarray, st.lo_buf.data)
-  b = quick.jit(tr._hac_low_batch)(st, jax.random.PRNGKey(7))
+  b = quick.jit(lambda s, k: tr.algo.low_batch(tr, s, k))(st, jax.random.PRNGKey(7))
   # her_ratio 1: every goal is s2[j] - s[i] for a step j >= i of the same env and segment
   n, c = 2, 10
   for k in range(64):
@@ -84,7 +85,7 @@ def test_hac_batches_from_collected_segments():
     assert any(np.allclose(lo["s2"][j, :2] - lo["s"][i, :2], g, atol=1e-5) for j in later)
     assert s_in[0] == 0.0 and s_in[1] == 0.0  # the low level still has its x, y zeroed
   assert set(np.unique(np.asarray(b.reward))) <= {0.0, -1.0}
-  hb = quick.jit(tr._hac_high_batch)(st, jax.random.PRNGKey(8))
+  hb = quick.jit(lambda s, k: tr.algo.high_sample(tr, s, k))(st, jax.random.PRNGKey(8))
   r, d = np.asarray(hb.reward), np.asarray(hb.discount)
   assert set(np.unique(r)) <= {0.0, -1.0, -10.0} and (d[r == -10.0] == 0).all()
   assert (r == -10.0).any()  # every subgoal was tested; the untrained low level misses some
@@ -95,7 +96,7 @@ def test_hac_trains_with_bounded_critics():
   st, m = quick.jit(tr.train)(jax.random.PRNGKey(2))
   for k, v in m.items():
     assert np.isfinite(np.asarray(v)).all(), k
-  b = tr._hac_high_batch(st, jax.random.PRNGKey(3))
+  b = tr.algo.high_sample(tr, st, jax.random.PRNGKey(3))
   q1, q2 = tr.hi_nets.q(st.hi.critic, b.obs, b.action)
   h = 100 // 10
   assert float(jnp.min(q1)) >= -h and float(jnp.max(q1)) <= 0.0

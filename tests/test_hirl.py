@@ -11,7 +11,9 @@ import quick
 from doubles import FreePointMaze
 from hirl_jax import hirl
 from hirl_jax.agent import TD3Hyper, TD3Nets, actor_step, td3_init
-from hirl_jax.train import STUDENT_STREAM, Hyper, config_for_algo, make_train, stack_hypers
+from hirl_jax import algos
+from hirl_jax.algos.hirl import STUDENT_STREAM
+from hirl_jax.train import Hyper, make_train, stack_hypers
 
 S = 2 * 10 * 2  # env steps per iteration in the tiny config (2 segments x c x 2 envs)
 T_INIT, T_STUDENT = 10 * S, 5 * S
@@ -19,7 +21,7 @@ T_INIT, T_STUDENT = 10 * S, 5 * S
 
 def tiny(algo="hirl", **kw):
   env = FreePointMaze(episode_length=100)  # the point maze's test double (tests/doubles.py)
-  cfg = config_for_algo(algo, **{**dict(
+  cfg = algos.train_config(algo, **{**dict(
       total_steps=20 * S, eval_every=10 * S, warmup_steps=4 * S, eval_episodes=2, batch_size=32,
       buffer_size=2_000, hidden_lo=(32, 32), hidden_hi=(32, 32), num_envs=2, update_ratio=0.5,
       t_init=T_INIT, t_student=T_STUDENT, recent_window=50), **kw})
@@ -143,8 +145,8 @@ def test_phases_merge_in_the_loop_with_the_scheduled_beta():
       h, s = _leaves(getattr(ref.hi, part), 0), _leaves(getattr(ref.student, part), 0)
       np.testing.assert_allclose(_leaves(getattr(ref.hi, part), j), beta * s + (1 - beta) * h,
                                  rtol=1e-6, atol=1e-7)
-  assert float(trainer.merge_beta(1, PHASE_HYPERS[1])) == pytest.approx(0.4)
-  assert float(trainer.merge_beta(2, PHASE_HYPERS[2])) == pytest.approx(0.2)
+  assert float(trainer.algo.merge_beta(1, PHASE_HYPERS[1], trainer.n_phases)) == pytest.approx(0.4)
+  assert float(trainer.algo.merge_beta(2, PHASE_HYPERS[2], trainer.n_phases)) == pytest.approx(0.2)
   # the student acts only inside the phases, and trains there
   frac = np.array([np.asarray(l["student_subgoals"])[3] for l in logs])
   assert (frac[:I_START] == 0).all() and (frac[I_TAIL:] == 0).all()
@@ -202,7 +204,7 @@ def test_teacher_init_students_start_as_copies_of_the_high_level():
   # learning (setting 1): where the old student and the merged high level differ, a phase
   # start replaces the student by that high level, with Adam's step counts at 0
   before = jax.tree.map(lambda x: x[1], states[i - 1])
-  after = quick.jit(trainer._start_phase)(before)
+  after = quick.jit(lambda s: trainer.algo.start_phase(trainer, s))(before)
   for part in parts:
     h = np.concatenate([np.ravel(x) for x in jax.tree.leaves(getattr(before.hi, part))])
     assert not np.array_equal(np.concatenate([np.ravel(x) for x in jax.tree.leaves(
@@ -310,7 +312,7 @@ def test_hirl_norelabel_student_samples_only_the_newest_window():
   samples the whole buffer, logs a huge TD loss; the student's stays at the normal scale.
   Before that, every level's losses stay finite in every iteration (the low level learns)."""
   trainer = tiny("hirl_norelabel")
-  assert trainer.cfg.recent_window == 50 and not trainer.cfg.relabel
+  assert trainer.algo.recent_window == 50 and not trainer.algo.relabel
   st = quick.jit(trainer.init)(jax.random.PRNGKey(4),
                                Hyper(hi=TD3Hyper(actor_lr=0.0, critic_lr=0.0)))
   it = quick.jit(trainer.iteration)

@@ -119,7 +119,7 @@ def test_at_step_pools_a_run_stopped_early(tmp_path):
 @pytest.mark.parametrize("change, words", [
     ({"hyper.lo.actor_lr": 3e-4}, ["hyper.lo.actor_lr", "0.0003", "0.0001"]),
     ({"algo": "hirl"}, ["algo", "'hirl'", "'hiro'"]),
-    ({"train.relabel": False}, ["train.relabel", "False", "None"]),
+    ({"train.correction_random": 4}, ["train.correction_random", "4", "None"]),
     ({"steps": 300}, ["steps", "300", "200"]),  # HiRL's phases and beta follow the budget
     ({"seed": 0}, ["seed=0", "related streams"]),  # a's root seed
 ])
@@ -161,6 +161,15 @@ def test_a_run_without_a_key_added_since_pools_at_its_old_value(tmp_path, capsys
   assert pool.main([a, c, "--out", str(tmp_path / "q")]) == 2
   err = capsys.readouterr().err
   assert "train.student_init is 'teacher'" in err and "but 'fresh'" in err, err
+
+
+def test_a_run_listing_a_key_its_algorithm_now_fixes_pools_without_it(tmp_path):
+  """An older config.yaml lists train.relabel (hiro's is true), which the algorithm's name now
+  fixes: it pools with a run that lacks the key, and the pool does not list it."""
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5]], changes={"train.relabel": True})
+  b = _run(tmp_path / "b", 1, [[0.2, 1.0]])
+  assert pool.main([a, b, "--out", str(tmp_path / "p")]) == 0
+  assert "relabel" not in yaml.safe_load((tmp_path / "p" / "config.yaml").read_text())["train"]
 
 
 def test_other_refusals(tmp_path, capsys):

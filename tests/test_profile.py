@@ -8,7 +8,8 @@ import jax
 import jax.numpy as jnp
 
 from doubles import FreePointMaze
-from hirl_jax.train import config_for_algo, make_train
+from hirl_jax import algos
+from hirl_jax.train import make_train
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 _spec = importlib.util.spec_from_file_location(
@@ -93,7 +94,7 @@ def test_every_scope_the_profile_names_is_in_the_trainer():
   """HiRL's block (a HIRO high level with its correction, a student, phases, evaluation):
   lowered, not compiled; each of SCOPES must label some operation."""
   env = FreePointMaze(episode_length=100)
-  cfg = config_for_algo("hirl", total_steps=800, eval_every=400, warmup_steps=80,
+  cfg = algos.train_config("hirl", total_steps=800, eval_every=400, warmup_steps=80,
                         eval_episodes=2, batch_size=8, buffer_size=1_000, recent_window=500, hidden_lo=(8, 8),
                         hidden_hi=(8, 8), num_envs=2, t_init=200, t_student=200)
   tr = make_train(env, cfg)

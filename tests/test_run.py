@@ -448,7 +448,11 @@ def test_tune_malloc_is_applied_unless_false(monkeypatch):
     (["notkeyvalue"], ["notkeyvalue"]), (["train.c=abc"], ["train.c", "abc", "integer"]),
     (["hyper.lo.critic_lr=fast"], ["hyper.lo.critic_lr", "fast", "number"]),
     (["train.hidden_lo=[0]"], ["train.hidden_lo"]), (["resume=maybe"], ["resume"]),
-    (["train.relabel=3"], ["train.relabel", "true or false"]),
+    (["train.relabel=3"], ["train.relabel=3", "set by its name", "allowed: True"]),
+    (["algo=hiro", "train.relabel=false"], ["train.relabel=False", "algo='hiro'",
+                                            "algo='hiro_norelabel'"]),
+    (["algo=hirl", "train.multi_policy=true"], ["train.multi_policy=True", "its name"]),
+    (["algo=td3", "train.t_inti=5"], ["train.t_inti=5", "algo='td3'", "allowed", "batch_size"]),
     (["train.goal_space=xyz"], ["goal_space", "xyz"]),
     (["algo=hirl", "train.student_init=copy"], ["student_init", "copy", "fresh", "teacher"]),
     (["train.correction_random=-1"], ["correction_random", "-1", ">= 0"]),
@@ -487,7 +491,7 @@ def test_schedules_compose_and_build_without_compiling():
     _, trainer, _, _ = run.build(run.compose([f"env={env}", "schedule=fast"]))
     cfg = trainer.cfg
     assert (cfg.goal_space, cfg.num_envs, cfg.segments_per_iter, cfg.update_ratio,
-            cfg.hidden_lo, cfg.hidden_hi, cfg.correction_random) == (
+            cfg.hidden_lo, cfg.hidden_hi, trainer.algo.correction_random) == (
                 "xy", 4, 1, 1.0, (128, 128), (128, 128), 4)
     assert set(changed) <= {"goal_space", "num_envs", "segments_per_iter", "update_ratio",
                             "hidden_lo", "hidden_hi", "correction_random"}
@@ -526,8 +530,8 @@ def test_hirl_phases_scale_with_the_budget(env):
   """hirl_norelabel's window holds one phase of high transitions (t_student / c) at each env's
   budget, and several whole phases fit the env's default budget."""
   _, trainer, _, _ = run.build(run.compose([f"env={env}", "algo=hirl_norelabel"]))
-  cfg = trainer.cfg
-  assert cfg.recent_window == cfg.t_student // cfg.c
+  a = trainer.algo
+  assert a.recent_window == a.t_student // trainer.cfg.c
   assert trainer.n_phases >= 4
 
 
@@ -714,7 +718,7 @@ def test_nonfinite_params_stop_the_run_and_keep_the_last_good_checkpoint(tmp_pat
 
 def test_load_policy_acts_as_the_trainer_and_reproduces_the_final_evaluation(tiny_run):
   """hirl_jax.load_policy on the tiny run's last checkpoint: its actions are the trainer's own
-  acting path (`_subgoal`, `_low_action`, the goal transition) on the restored state, and its
+  acting path (`subgoal`, `low_action`, the goal transition) on the restored state, and its
   episodes reproduce metrics.csv's final success within the evaluation noise."""
   import jax
   import jax.numpy as jnp
@@ -731,17 +735,17 @@ def test_load_policy_acts_as_the_trainer_and_reproduces_the_final_evaluation(tin
   goal = env.eval_goals[:2]
   a0, c1 = policy.act(policy.init(), obs[0], goal[0])
   es = env.reset_lazy(k2, goal[0]).replace(obs=obs[0])
-  g_want = tr._subgoal(st, jax.tree.map(lambda x: x[None], es), None, False, False)[0][0]
+  g_want = tr.subgoal(st, jax.tree.map(lambda x: x[None], es), None, False, False)[0][0]
   np.testing.assert_allclose(c1.subgoal, g_want, rtol=1e-5, atol=1e-5)
-  np.testing.assert_allclose(a0, tr._low_action(st, obs[:1], g_want[None], None, False,
+  np.testing.assert_allclose(a0, tr.low_action(st, obs[:1], g_want[None], None, False,
                                                  False)[0], rtol=1e-5, atol=1e-5)
   a1, c2 = policy.act(c1, obs[1], goal[0])  # within the segment: the goal transition
   g1 = hiro.goal_transition(obs[0], g_want, obs[1], tr.dims)
   np.testing.assert_allclose(c2.subgoal, g1, rtol=1e-5, atol=1e-5)
-  np.testing.assert_allclose(a1, tr._low_action(st, obs[1:], g1[None], None, False, False)[0],
+  np.testing.assert_allclose(a1, tr.low_action(st, obs[1:], g1[None], None, False, False)[0],
                              rtol=1e-5, atol=1e-5)
   c = policy.init().replace(t=jnp.int32(tr.cfg.c))  # a new segment: a new subgoal
-  np.testing.assert_allclose(policy.act(c, obs[1], goal[0])[1].subgoal, tr._subgoal(
+  np.testing.assert_allclose(policy.act(c, obs[1], goal[0])[1].subgoal, tr.subgoal(
       st, jax.tree.map(lambda x: x[None], es.replace(obs=obs[1])), None, False, False)[0][0],
       rtol=1e-5, atol=1e-5)
   # episodes from the eval goals: the final evaluation's success within 3 binomial SDs

@@ -28,7 +28,7 @@ def test_fast_schedule_learns_pointmaze():
                      "eval_every=4000", "eval_episodes=10"])
   env, trainer, hyper, _ = run.build(cfg)
   assert (trainer.cfg.num_envs, trainer.cfg.segments_per_iter, trainer.cfg.update_ratio,
-          trainer.cfg.correction_random) == (4, 1, 1.0, 4)
+          trainer.algo.correction_random) == (4, 1, 1.0, 4)
   _, m = jax.jit(trainer.train)(jax.random.PRNGKey(0), hyper)
   succ = np.asarray(m["success"])  # (blocks, goals)
   g = env.eval_goal_names.index("16,16")

@@ -17,7 +17,8 @@ from envs.pendulum import Pendulum
 from hirl_jax import hiro
 from hirl_jax.agent import TD3Hyper
 from hirl_jax.buffer import buffer_sample
-from hirl_jax.train import (Hyper, TrainConfig, config_for_algo, make_train, stack_hypers,
+from hirl_jax import algos
+from hirl_jax.train import (Hyper, TrainConfig, make_train, stack_hypers,
                              vmap_seeds)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -47,7 +48,7 @@ def test_td3_learns_pendulum():
 
 def _tiny(algo="hiro", total_steps=1_600, **overrides):
   env = point_env()
-  cfg = config_for_algo(algo, total_steps=total_steps, eval_every=800, warmup_steps=400,
+  cfg = algos.train_config(algo, total_steps=total_steps, eval_every=800, warmup_steps=400,
                         eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
                         hidden_hi=(32, 32), num_envs=2, update_ratio=0.5, **overrides)
   return make_train(env, cfg)
@@ -169,31 +170,31 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   on, off = _tiny("hiro", total_steps=800), _tiny("hiro_norelabel", total_steps=800)
   st, _ = quick.jit(on.train)(jax.random.PRNGKey(4), _entry(stack_hypers(SWEEP), 0))
   rows = buffer_sample(st.hi_buf, jax.random.PRNGKey(5), 64)
-  b_off = off.high_batch(st, rows, jax.random.PRNGKey(6))
+  b_off = off.algo.high_batch(off, st, rows, jax.random.PRNGKey(6))
   np.testing.assert_array_equal(np.asarray(b_off.action), np.asarray(rows["g"]))
-  b_on = on.high_batch(st, rows, jax.random.PRNGKey(6))
+  b_on = on.algo.high_batch(on, st, rows, jax.random.PRNGKey(6))
   assert not np.allclose(np.asarray(b_on.action), np.asarray(rows["g"]))
   # ... to exactly HIRO's correction of these rows under the current low-level actor, with the
   # first layer shared (the default) or on the built inputs (shared_first_layer=False)
-  assert on.cfg.shared_first_layer
+  assert on.algo.shared_first_layer
   policy = lambda x: on.lo_nets.act(st.lo.actor, x)
   want = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"], rows["states"],
                                     rows["actions"], policy, on.dims, on.limits)
   np.testing.assert_allclose(np.asarray(b_on.action), np.asarray(want), rtol=1e-6, atol=1e-6)
   built = _tiny("hiro", total_steps=800, shared_first_layer=False)
-  b_built = built.high_batch(st, rows, jax.random.PRNGKey(6))
+  b_built = built.algo.high_batch(built, st, rows, jax.random.PRNGKey(6))
   np.testing.assert_allclose(np.asarray(b_built.action), np.asarray(want), rtol=1e-6, atol=1e-6)
   # train.correction_random sets the candidates the trainer's correction draws (SPEC: 8)
   few = _tiny("hiro", total_steps=800, correction_random=2)
   want_few = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"], rows["states"],
                                         rows["actions"], policy, on.dims, on.limits, 2)
   assert not np.allclose(np.asarray(want_few), np.asarray(want))
-  np.testing.assert_allclose(np.asarray(few.high_batch(st, rows, jax.random.PRNGKey(6)).action),
+  np.testing.assert_allclose(np.asarray(few.algo.high_batch(few, st, rows, jax.random.PRNGKey(6)).action),
                              np.asarray(want_few), rtol=1e-6, atol=1e-6)
   # train.correction_fraction relabels the first share of the (uniformly drawn) rows only; the
   # rest keep their stored goals (SPEC: all rows)
   half = _tiny("hiro", total_steps=800, correction_fraction=0.5)
-  got_half = np.asarray(half.high_batch(st, rows, jax.random.PRNGKey(6)).action)
+  got_half = np.asarray(half.algo.high_batch(half, st, rows, jax.random.PRNGKey(6)).action)
   want_half = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"][:32],
                                          rows["states"][:32], rows["actions"][:32], policy,
                                          on.dims, on.limits)
@@ -238,8 +239,7 @@ def _check_collected(trainer, st, scale):
     (dict(algo="nope"), "algo"), (dict(eval_every=810), "eval_every"),
     (dict(batch_size=5000), "batch_size"), (dict(num_envs=0), "num_envs"),
     (dict(goal_space="xyz"), "goal_space"), (dict(update_ratio=0.3), "update_ratio"),
-    (dict(c=7), "c"), (dict(algo="hac", relabel=False, goal_space="xy", hac_q_init=-10.0),
-                       "hac_q_init")])
+    (dict(c=7), "c"), (dict(algo=algos.Hac(hac_q_init=-10.0), goal_space="xy"), "hac_q_init")])
 def test_bad_config_names_the_key(change, key):
   base = dict(total_steps=1_600, eval_every=800, num_envs=2, buffer_size=2_000)
   with pytest.raises(ValueError, match=key):
@@ -268,7 +268,7 @@ class BlowsUp:
 
 def test_physics_blowup_resets_only_that_env_and_is_counted():
   env = BlowsUp(point_env())
-  cfg = config_for_algo("hiro", total_steps=800, eval_every=800, warmup_steps=400,
+  cfg = algos.train_config("hiro", total_steps=800, eval_every=800, warmup_steps=400,
                         eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
                         hidden_hi=(32, 32), num_envs=4, update_ratio=0.25)
   tr = make_train(env, cfg)

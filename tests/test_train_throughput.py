@@ -22,8 +22,8 @@ def test_every_algorithm_the_benchmark_times_builds(algo):
   """`--algo hiro,hirl` is the default; HiRL's config must fit a student phase into the
   benchmark's nominal budget (it did not from 84f1812 to session 29: the hirl case raised)."""
   _, tr, _ = tt.build("pointmaze", algo, [])
-  assert tr.cfg.algo == algo
-  if tr.cfg.student:
+  assert tr.cfg.algo.name == algo
+  if algo.startswith("hirl"):
     assert tr.n_phases >= 1
 
 

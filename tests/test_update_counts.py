@@ -11,7 +11,8 @@ import envs
 import quick
 from doubles import FreePointMaze
 from hirl_jax.buffer import buffer_sample
-from hirl_jax.train import config_for_algo, make_train
+from hirl_jax import algos
+from hirl_jax.train import make_train
 
 
 def _steps(st):
@@ -46,7 +47,7 @@ def test_update_counts_per_iteration_point_maze():
   """update_ratio 0.5 here; the ant test below runs 1.0."""
   ratio = 0.5
   env = FreePointMaze(episode_length=100)  # the point maze's test double (tests/doubles.py)
-  cfg = config_for_algo("hiro", total_steps=800, eval_every=800, warmup_steps=80,
+  cfg = algos.train_config("hiro", total_steps=800, eval_every=800, warmup_steps=80,
                         eval_episodes=2, batch_size=32, buffer_size=2_000, hidden_lo=(32, 32),
                         hidden_hi=(32, 32), num_envs=2, update_ratio=ratio)
   trainer = make_train(env, cfg)
@@ -65,7 +66,7 @@ def test_default_ant_configuration_runs():
   """SPEC §2's configuration on Ant Maze (only the warm-up and the buffer are shortened): the
   paper's update counts, finite losses, and relabeled goals inside the 15-D limits."""
   env = envs.make("antmaze")
-  cfg = config_for_algo("hiro", total_steps=1000, eval_every=1000, warmup_steps=40,
+  cfg = algos.train_config("hiro", total_steps=1000, eval_every=1000, warmup_steps=40,
                         buffer_size=5_000)
   assert (cfg.goal_space, cfg.update_ratio, cfg.hidden_lo, cfg.hidden_hi, cfg.batch_size) == (
       "full", 1.0, (300, 300), (300, 300), 100)
@@ -80,7 +81,7 @@ def test_default_ant_configuration_runs():
   lim = np.asarray(trainer.limits)
   assert lim.shape == (15,)
   rows = buffer_sample(st.hi_buf, jax.random.PRNGKey(1), 100)
-  g = np.asarray(trainer.high_batch(st, rows, jax.random.PRNGKey(2)).action)
+  g = np.asarray(trainer.algo.high_batch(trainer, st, rows, jax.random.PRNGKey(2)).action)
   assert g.shape == (100, 15) and np.isfinite(g).all()
   assert (np.abs(g) <= lim + 1e-6).all()
   assert not np.allclose(g, np.asarray(rows["g"]))  # the correction ran

@@ -51,7 +51,6 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   update_ratio: 1.0
   policy_delay: 2
   segments_per_iter: 2
-  relabel: true
   correction_random: 8  # the correction's random candidates besides the stored goal and
                         # s_{t+c} - s_t (SPEC: 8); fewer are cheaper (docs/schedules.md)
   correction_fraction: 1.0  # the share of each high-level batch the correction relabels (SPEC:
@@ -62,7 +61,6 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   # HiRL (docs/hirl-defaults.md)
   t_init: 200000
   t_student: 100000
-  multi_policy: true
   recent_window: 10000
   merge_targets: true
   student_init: fresh  # SPEC §3: every phase's student is a new random init; teacher: a copy of

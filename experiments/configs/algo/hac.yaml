@@ -5,4 +5,4 @@
 # critic's sigmoid of gradient, which saturated HAC's high critic: docs/results/point/README.md)
 # and the optimistic initialisation train.hac_q_init (config.yaml).
 algo: hac
-train: {relabel: false, goal_space: xy, critic_loss: mse}
+train: {goal_space: xy, critic_loss: mse}  # as hirl_jax.algos.Hac.config_defaults

@@ -1,4 +1,3 @@
 # @package _global_
 # HiRL without multi-policy interaction ("w/o ex"): only the high level proposes subgoals.
 algo: hirl_noex
-train: {relabel: true, multi_policy: false}

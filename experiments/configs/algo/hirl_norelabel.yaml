@@ -1,4 +1,3 @@
 # @package _global_
 # HiRL without relabeling: the student trains on the newest `train.recent_window` transitions.
 algo: hirl_norelabel
-train: {relabel: false, multi_policy: true}

@@ -1,0 +1,42 @@
+"""Flat TD3 on the task's observation and goal: the paper's flat baseline (Fujimoto et al., 2018,
+with the trainer's schedule of one critic step per env step and an actor step every 2)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+
+from hirl_jax.agent import Batch, TD3Nets
+from hirl_jax.algos.base import Algorithm
+from hirl_jax.buffer import buffer_add, buffer_sample
+
+
+@dataclasses.dataclass(frozen=True)
+class TD3(Algorithm):
+  name: str = "td3"
+
+  def networks(self, tr):
+    env, cfg = tr.env, tr.cfg
+    nets = TD3Nets(env.observation_size + env.goal_size, env.action_size, tr.action_low,
+                   tr.action_high, cfg.hidden_lo, cfg.critic_loss, fused_critic=cfg.fused_critics)
+    return nets, None
+
+  def buffer_rows(self, tr):
+    f32, env = jnp.float32, tr.env
+    o = env.observation_size + env.goal_size
+    row = {"o": jnp.zeros(o, f32), "a": jnp.zeros(env.action_size, f32), "r": jnp.zeros((), f32),
+           "o2": jnp.zeros(o, f32), "d": jnp.zeros((), f32)}
+    return row, None
+
+  def store(self, tr, st, tr_steps, subgoal, env_start, tested):
+    flat = lambda x: x.reshape((-1,) + x.shape[2:])
+    one = jnp.ones(tr.cfg.c * tr.cfg.num_envs)  # the time limit is not terminal (SPEC §1.4)
+    rows = {"o": flat(tr_steps["o"]), "a": flat(tr_steps["a"]), "r": flat(tr_steps["task_r"]),
+            "o2": flat(tr_steps["o2"]), "d": one}
+    return st.replace(lo_buf=buffer_add(st.lo_buf, rows))
+
+  def low_batch(self, tr, st, key):
+    rows = buffer_sample(st.lo_buf, key, tr.cfg.batch_size)
+    return Batch(obs=rows["o"], action=rows["a"], reward=rows["r"], next_obs=rows["o2"],
+                 discount=rows["d"])
