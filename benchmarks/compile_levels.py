@@ -18,11 +18,9 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "experiments"))
 
 
 def options(level: int) -> dict:
@@ -52,7 +50,7 @@ def main(argv=None):
 
   import jax
   import numpy as np
-  import run
+  from experiments import run
   jax.config.update("jax_enable_compilation_cache", False)  # every level compiles
   env, trainer, hyper, _ = run.build(run.compose(a.set))
   if a.goal not in env.eval_goal_names:

@@ -13,12 +13,9 @@ steps/s and, per case, the median and the median of its per-round ratio to the b
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 
-sys.path.insert(0, os.path.dirname(__file__))
 
-from xla_flags import alternating_rounds, round_args  # noqa: E402
+from benchmarks.xla_flags import alternating_rounds, round_args  # noqa: E402
 
 
 def main():

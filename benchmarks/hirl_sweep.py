@@ -10,17 +10,13 @@ per eval goal for each point.
 import argparse
 import dataclasses
 import itertools
-import os
-import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "experiments"))
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hirl_jax.train import stack_hypers  # noqa: E402
-from run import build, compose  # noqa: E402
+from experiments.run import build, compose  # noqa: E402
 
 
 def main():

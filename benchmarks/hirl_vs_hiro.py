@@ -6,17 +6,14 @@ Each algorithm runs all seeds vmapped with the runner's configs (experiments/con
 per eval goal, every seed's final and best success for both, and how many seeds end at >= 0.8.
 """
 
-import os
 import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "experiments"))
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-from run import build, compose  # noqa: E402
+from experiments.run import build, compose  # noqa: E402
 
 
 def main(argv):

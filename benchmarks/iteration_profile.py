@@ -32,12 +32,9 @@ import gzip
 import json
 import os
 import re
-import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.dirname(__file__))
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
@@ -152,7 +149,7 @@ def main():
   a = p.parse_args()
   if not a.no_tune_malloc:
     tune_malloc()  # as experiments/run.py does (hirl_jax/runtime.py)
-  from train_throughput import build, timed
+  from benchmarks.train_throughput import build, timed
   if a.run:
     from hirl_jax import load_policy
     pol = load_policy(a.run, seed=a.seed)

@@ -16,14 +16,10 @@ the tuning removes). The maths is the same: only where freed memory goes changes
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import sys
 
-sys.path.insert(0, os.path.dirname(__file__))
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from xla_flags import alternating_rounds, round_args  # noqa: E402
+from benchmarks.xla_flags import alternating_rounds, round_args  # noqa: E402
 
 
 def main():
@@ -31,7 +27,7 @@ def main():
   round_args(p, rounds=5)
   a = p.parse_args()
   from hirl_jax.runtime import tune_malloc
-  from train_throughput import matmul_peaks
+  from benchmarks.train_throughput import matmul_peaks
   tune_malloc()  # the peak as the tuned trainer sees it (its 4 MB result is above the default threshold)
   peaks = [matmul_peaks()[0]]
   cases = {"glibc malloc defaults": ("", a.set, ["--no-tune-malloc"]),

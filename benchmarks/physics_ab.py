@@ -15,17 +15,14 @@ from __future__ import annotations
 
 import argparse
 import ast
-import os
-import sys
 import time
 
 import jax
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(__file__))
 
 import envs  # noqa: E402
-from env_throughput import compile_rollout  # noqa: E402
+from benchmarks.env_throughput import compile_rollout  # noqa: E402
 
 
 def parse_variant(text: str) -> dict:

@@ -19,14 +19,11 @@ the per-process medians (max / min).
 from __future__ import annotations
 
 import argparse
-import os
 import platform
 import statistics
-import sys
 
-sys.path.insert(0, os.path.dirname(__file__))
 
-from xla_flags import one_case, round_args  # noqa: E402
+from benchmarks.xla_flags import one_case, round_args  # noqa: E402
 
 
 def main():

@@ -32,8 +32,7 @@ def steady_rate(out, workers, seeds):
   """Env steps/s of all seeds together between each run's first and last evaluation (so
   without start-up and loading): the vmapped run's `seconds` column directly; with workers,
   each seed process's own rate, times the processes that run at once."""
-  sys.path.insert(0, os.path.join(ROOT, "experiments"))
-  import results
+  from experiments import results
 
   def rate(rows):
     first, last = min(r["step"] for r in rows), max(r["step"] for r in rows)

@@ -15,18 +15,14 @@ train_throughput.py (e.g. the fast schedule's `--set 'goal_space="xy"' --set hid
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 
-sys.path.insert(0, os.path.dirname(__file__))
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hirl_jax.train import vmap_seeds  # noqa: E402
-from train_throughput import build, timed  # noqa: E402
+from benchmarks.train_throughput import build, timed  # noqa: E402
 from hirl_jax.runtime import tune_malloc  # noqa: E402
 
 

@@ -10,11 +10,8 @@ the speed-up over `solver_compact=1`, which runs the whole batch until its slowe
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import jax  # noqa: E402
 

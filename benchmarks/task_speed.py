@@ -59,8 +59,7 @@ def block_rate(eval_every: int, iters_per_block: int, t_iteration: float,
 
 def measure(argv: list[str], iters: int, windows: int) -> dict:
   """One case in this process: seconds per iteration and per evaluation, and the block rate."""
-  sys.path.insert(0, os.path.join(ROOT, "experiments"))
-  import run
+  from experiments import run
   import jax
   import jax.numpy as jnp
   from hirl_jax.train import vmap_seeds

@@ -18,11 +18,7 @@ each part's median and range over the rounds, in ms per call, and the median in 
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 
-sys.path.insert(0, os.path.dirname(__file__))
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
@@ -30,7 +26,7 @@ import numpy as np  # noqa: E402
 
 from hirl_jax import hiro  # noqa: E402
 from hirl_jax.agent import Batch, TD3Hyper, TD3Nets, actor_step, critic_step, td3_init  # noqa: E402
-from train_throughput import matmul_peaks, mlp_flops, timed  # noqa: E402
+from benchmarks.train_throughput import matmul_peaks, mlp_flops, timed  # noqa: E402
 from hirl_jax.runtime import tune_malloc  # noqa: E402
 
 

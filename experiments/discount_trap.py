@@ -23,12 +23,9 @@ the greedy walk from the start for `steps` steps ends at the optimum's final dis
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from envs.env import EnvConfig  # noqa: E402
 from envs.maze import POINT_RADIUS  # noqa: E402

@@ -35,7 +35,6 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 KINDS = ("success", "reached, left", "on its back", "never reached")
 

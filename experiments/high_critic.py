@@ -11,10 +11,7 @@ left (docs/results/point/README.md, session 15), but it reads any hierarchical r
 """
 
 import argparse
-import os
 import sys
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 
 def probe(out: str, seed: int = 0, grid: int = 5) -> list[dict]:

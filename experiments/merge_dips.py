@@ -32,10 +32,8 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-import results  # noqa: E402
+from experiments import results  # noqa: E402
 
 
 def run_merge_steps(c: dict) -> list[int]:

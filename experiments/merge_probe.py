@@ -21,7 +21,6 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 
 def merged_evaluations(trainer, st, betas, key, repeats=1) -> dict:

@@ -5,7 +5,6 @@ import sys
 
 import imageio.v3 as iio
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import envs  # noqa: E402
 from envs.render import top_view  # noqa: E402
 

@@ -26,9 +26,8 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import results  # noqa: E402
+from experiments import results  # noqa: E402
 
 # run.py's settings that do not change what a seed learns
 RUNNER_KEYS = ("seed", "seeds", "out", "compile", "logger", "checkpoint_every",

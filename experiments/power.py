@@ -30,9 +30,8 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import results  # noqa: E402
+from experiments import results  # noqa: E402
 
 
 def _cases(runs):

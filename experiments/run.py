@@ -49,8 +49,6 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from hirl_jax.runs import (ENV_DEFAULTS_ALLOWED, build_from_config, env_overrides_of,  # noqa: E402
                            from_checkpoint, latest_checkpoint, to_checkpoint)
@@ -181,7 +179,7 @@ def loggers(cfg) -> tuple[str, ...]:
   """`logger` as a tuple of names from results.LOGGERS (UsageError otherwise)."""
   from omegaconf import ListConfig
 
-  import results
+  from experiments import results
   value = list(cfg.logger) if isinstance(cfg.logger, ListConfig) else [cfg.logger]
   for v in value:
     if v not in results.LOGGERS:
@@ -232,7 +230,7 @@ def _check_common(cfg) -> int:
 
 def build_brax(cfg, argv: list[str]) -> int:
   """The number of eval blocks for algo=brax_sac / brax_ppo; UsageError on bad values."""
-  import brax_baselines
+  from experiments import brax_baselines
   for key in ("workers", "only_seed"):
     if cfg[key] not in (1, None):
       raise UsageError(f"{key}={cfg[key]}: algo={cfg.algo} runs its seeds one after another "
@@ -343,7 +341,7 @@ def _config_text(cfg) -> str:
 def _same_config(path: str, cfg) -> bool:
   """Whether cfg may resume the run whose config.yaml is at path: the same config but for
   NOT_COMPARED and EXTENDABLE, the old config read as results.as_current gives it."""
-  import results
+  from experiments import results
   from omegaconf import OmegaConf
   old = results.as_current(OmegaConf.to_container(OmegaConf.load(path)))
   for k in NOT_COMPARED + EXTENDABLE:
@@ -380,7 +378,7 @@ def prepare_out(cfg, tc=None) -> str:
     if not os.path.exists(cfg_path):
       raise UsageError(f"resume=true: out={out} holds no run (no config.yaml)")
     if not _same_config(cfg_path, cfg):
-      import results
+      from experiments import results
       from omegaconf import OmegaConf
       was = results.as_current(OmegaConf.to_container(OmegaConf.load(cfg_path)))
       if was.get("env_defaults") != cfg.env_defaults and _same_config(
@@ -447,7 +445,7 @@ def record_machine(out: str, from_step: int) -> None:
   to out/machine.json, so that a run resumed elsewhere names every machine its minutes came
   from. An unreadable machine.json is left as it is, with a warning: it is a
   note beside the results, not one of them."""
-  import results
+  from experiments import results
   path = os.path.join(out, MACHINE_JSON)
   entries = []
   if os.path.exists(path):
@@ -472,7 +470,7 @@ def this_machine() -> dict:
 
 def _write_results(cfg, out, rows, names, seeds, plots=True) -> dict:
   """metrics.csv, summary.json (over the first `seeds` seeds) and, with `plots`, both plots."""
-  import results
+  from experiments import results
   results.write_csv(os.path.join(out, "metrics.csv"), rows)
   done = [r for r in rows if r["seed"] < seeds]  # brax's seeds run one after another
   summary = results.summarize(done, names, seeds)
@@ -495,9 +493,9 @@ def _print_summary(out, summary, names, kept="checkpoints/") -> None:
 def main_brax(cfg, blocks, out, t_start) -> int:
   """algo=brax_sac / brax_ppo: experiments/brax_baselines.py."""
   use_compilation_cache()
-  import brax_baselines
+  from experiments import brax_baselines
   import envs
-  import results
+  from experiments import results
 
   with open(os.path.join(out, "config.yaml"), "w") as f:
     f.write(_config_text(cfg))
@@ -546,7 +544,7 @@ def _merge_seeds(cfg, out, names, done) -> dict | None:
   """metrics.csv, summary.json and the plots of `out` from the finished seeds 0..k-1 (the
   longest run of finished seeds from 0, so that seed numbers stay those of the whole run);
   the summary, or None before seed 0 has finished."""
-  import results
+  from experiments import results
   k = 0
   while k in done:
     k += 1
@@ -688,7 +686,7 @@ def main(argv: list[str]) -> int:
   import orbax.checkpoint as ocp
   from tqdm import tqdm
 
-  import results
+  from experiments import results
 
   seeds = seeds_here(cfg)
   keys = seed_keys(cfg)

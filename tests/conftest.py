@@ -12,11 +12,8 @@
 """
 
 import os
-import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "experiments"))
-import run  # noqa: E402
+from experiments import run  # noqa: E402
 
 run.use_compilation_cache()
 

@@ -15,7 +15,6 @@ tiny run does. `python tests/doubles.py ARGS` is `python experiments/run.py ARGS
 """
 
 import contextlib
-import os
 import sys
 
 import jax.numpy as jnp
@@ -68,8 +67,6 @@ def free_point_maze():
 
 
 if __name__ == "__main__":  # experiments/run.py's command line, on the double
-  sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                  "experiments"))
-  import run
+  from experiments import run
   with free_point_maze():
     sys.exit(run.main(sys.argv[1:]))

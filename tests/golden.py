@@ -15,13 +15,11 @@ import hashlib
 import json
 import os
 import platform
-import sys
 
 import jax
 import jaxlib
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import quick  # noqa: E402
 from doubles import FreePointMaze  # noqa: E402
 from hirl_jax import algos  # noqa: E402

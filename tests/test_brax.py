@@ -2,7 +2,6 @@
 
 import json
 import os
-import sys
 
 import jax
 import jax.numpy as jnp
@@ -14,11 +13,9 @@ from doubles import FreePointMaze, free_point_maze
 from envs import brax_bridge  # noqa: F401  (registers hirl_<task> with brax)
 from hirl_jax import runtime
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "experiments"))
-import compare  # noqa: E402
-import results  # noqa: E402
-import run  # noqa: E402
+from experiments import compare  # noqa: E402
+from experiments import results  # noqa: E402
+from experiments import run  # noqa: E402
 
 
 def test_adapter_gives_the_envs_obs_reward_and_done():
@@ -107,7 +104,7 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
   minute or more of compiling per trainer and task)."""
   import inspect
 
-  import brax_baselines
+  from experiments import brax_baselines
   real = brax_baselines.train_fn(algo)
   calls = []
   # a clock that moves only inside brax's train: 50 s to start, 10 s per evaluation

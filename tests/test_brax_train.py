@@ -17,7 +17,7 @@ import textwrap
 import numpy as np
 
 import quick
-import results
+from experiments import results
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -34,7 +34,7 @@ def _python(code: str, *args: str, timeout: int = 900) -> str:
 TRAIN = """
   import json, sys
   import jax, numpy as np
-  import run
+  from experiments import run
   run.use_compilation_cache()  # as the runner and the other tests (no help on a clean CI)
   import envs
   from envs import brax_bridge  # noqa: F401  (jax compatibility for brax's trainers)
@@ -89,8 +89,8 @@ def test_brax_ppo_runs_on_the_adapted_point_maze():
 LEARN = """
   import functools, json, sys
   import numpy as np
-  import brax_baselines
-  import run
+  from experiments import brax_baselines
+  from experiments import run
 
   real = brax_baselines.train_fn
 

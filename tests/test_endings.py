@@ -1,17 +1,13 @@
 """experiments/endings.py's MuJoCo C episodes (`--physics c` / `reference`) against the run's own
 MJX evaluation, on the real point maze (test_run.py tests the rest on the runner's test double)."""
 
-import os
-import sys
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "experiments"))
-import endings  # noqa: E402
-import run  # noqa: E402
+from experiments import endings  # noqa: E402
+from experiments import run  # noqa: E402
 
 
 def test_c_episodes_follow_the_mjx_evaluation_on_the_same_model():

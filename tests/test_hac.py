@@ -1,7 +1,5 @@
 """HAC (SPEC §4): hindsight action and goal transitions, subgoal testing, bounded critics."""
 
-import os
-import sys
 
 import jax
 import jax.numpy as jnp
@@ -14,9 +12,7 @@ from hirl_jax.agent import Batch, TD3Hyper, TD3Nets, td3_init, td3_target
 from hirl_jax import algos
 from hirl_jax.train import Hyper, make_train
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "experiments"))
-import run  # noqa: E402
+from experiments import run  # noqa: E402
 
 DIMS = jnp.arange(2)
 LIM = jnp.array([10.0, 10.0])

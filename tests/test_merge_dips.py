@@ -1,17 +1,13 @@
 """experiments/merge_dips.py: HiRL's merge steps as the trainer has them, and the success by
 steps since the last merge on synthetic rows with a known answer."""
 
-import os
-import sys
 
 import pytest
 import yaml
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "experiments"))
-import merge_dips  # noqa: E402
-import results  # noqa: E402
-import run  # noqa: E402
+from experiments import merge_dips  # noqa: E402
+from experiments import results  # noqa: E402
+from experiments import run  # noqa: E402
 
 
 @pytest.mark.parametrize("steps", [600000, 604000, 50000])

@@ -11,7 +11,7 @@ import pytest
 
 import envs
 import quick
-import run  # experiments/run.py, on the path from conftest.py
+from experiments import run  # experiments/run.py, on the path from conftest.py
 from envs.tasks import CELL, WALL
 
 LAYOUTS = ["pointswitchback", "pointhairpin", "pointzigzag"]
@@ -92,7 +92,7 @@ def test_only_the_hairpin_makes_the_optimal_flat_agent_give_up_its_last_goal():
   even moving 15 % faster than the point (more than the grid loses off its axes), while an
   optimal high level (gamma 0.99 per subgoal of 10 steps) goes round. On pointswitchback, two
   cells narrower, the flat optimum goes round too, so the check tells the layouts apart."""
-  from discount_trap import optimal_walk, start_costs
+  from experiments.discount_trap import optimal_walk, start_costs
 
   hairpin, switchback = envs.tasks.TASKS["pointhairpin"], envs.tasks.TASKS["pointswitchback"]
   goal = hairpin.eval_goals[-1][1]

@@ -3,16 +3,13 @@ compare.py --paired on such folders and the paired tests behind it (results.sign
 
 import json
 import os
-import sys
 
 import pytest
 import yaml
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "experiments"))
-import compare  # noqa: E402
-import pool  # noqa: E402
-import results  # noqa: E402
+from experiments import compare  # noqa: E402
+from experiments import pool  # noqa: E402
+from experiments import results  # noqa: E402
 
 GOALS = ("16,0", "0,16")
 

@@ -31,8 +31,7 @@ def test_training_example_uses_the_point_maze_config():
   setup = code.split("state, metrics =", 1)[0]
   scope = {}
   exec(compile(setup, "README.md", "exec"), scope)
-  sys.path.insert(0, os.path.join(os.path.dirname(README), "experiments"))
-  import run
+  from experiments import run
 
   cfg = run.compose(["env=pointmaze", "algo=hiro", "steps=48000", "eval_every=4000"])
   env, trainer, hyper, _ = run.build(cfg)

@@ -13,14 +13,12 @@ import sys
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "experiments"))
-import compare  # noqa: E402
+from experiments import compare  # noqa: E402
 from hirl_jax import runtime  # noqa: E402
 from doubles import FreePointMaze, free_point_maze  # noqa: E402
-import render  # noqa: E402
-import results  # noqa: E402
-import run  # noqa: E402
+from experiments import render  # noqa: E402
+from experiments import results  # noqa: E402
+from experiments import run  # noqa: E402
 
 # compile=quick: these runs' cost is compiling (tests/quick.py)
 TINY = ["env=pointmaze", "seeds=2", "steps=1600", "eval_every=800", "eval_episodes=2",
@@ -248,7 +246,7 @@ def test_power_of_the_rank_test_on_known_cases(tmp_path, capsys):
   the test fires at about alpha; all-or-nothing seeds at 0.4 against 0.6 need about
   2 (z_0.975 + z_0.8)^2 p(1 - p) / 0.2^2 = 98 seeds each (the normal approximation); Beta seeds
   0.6 apart are told apart with 4. experiments/power.py prints these for a run's spread."""
-  import power
+  from experiments import power
   beta = lambda m: results.seed_model("beta", m, 0.15)
   assert 0.03 < results.mann_whitney_power(beta(0.5), beta(0.5), 8) < 0.07
   solve = lambda m: results.seed_model("solve", m)
@@ -873,7 +871,7 @@ def test_high_critic_probe_on_the_tiny_run(tiny_run, capsys):
   import jax.numpy as jnp
   import numpy as np
 
-  import high_critic
+  from experiments import high_critic
   from hirl_jax import load_policy
   rows = high_critic.probe(str(tiny_run), 0, grid=3)
   p = load_policy(str(tiny_run), 0)
@@ -952,8 +950,7 @@ def test_killing_a_workers_run_stops_its_seed_processes(tmp_path):
   child = ("import os, sys, time; out = [a.split('=', 1)[1] for a in sys.argv "
            "if a.startswith('out=')][0]; open(out + '/pid', 'w').write(str(os.getpid())); "
            "time.sleep(600)")
-  parent = (f"import sys; sys.path.insert(0, {os.path.join(root, 'experiments')!r}); "
-            f"import run; run.SEED_PROCESS = [sys.executable, '-c', {child!r}]; "
+  parent = (f"import sys; from experiments import run; run.SEED_PROCESS = [sys.executable, '-c', {child!r}]; "
             f"args = {TINY!r} + ['algo=hiro', 'workers=2', 'out={out}']; "
             f"sys.exit(run.main_workers(run.compose(args), args, {str(out)!r}, 2, []))")
   p = subprocess.Popen([sys.executable, "-c", parent], cwd=root)
@@ -1014,7 +1011,7 @@ def test_merge_probe_evaluates_the_high_level_merged_with_its_student(tiny_run, 
   import jax
   import orbax.checkpoint as ocp
 
-  import merge_probe
+  from experiments import merge_probe
   from hirl_jax import runs
   args = TINY + ["algo=hirl", "train.t_init=400", "train.t_student=800"]  # one phase, 400-1200
   cfg = run.compose(args)
@@ -1067,7 +1064,7 @@ def test_endings_sorts_the_evaluation_episodes(tiny_run, capsys):
   kind; the torso's up component and the kinds on known cases; main refuses bad values."""
   import jax
 
-  import endings
+  from experiments import endings
   from hirl_jax.runs import load_state
   env, trainer, state, ck = load_state(str(tiny_run))
   n_ep = trainer.cfg.eval_episodes

@@ -18,7 +18,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # to the kernel and the next round faults it in again; with tune_malloc it is kept.
 ROUNDS = """
 import ctypes, json, resource, sys
-sys.path.insert(0, {root!r})
 from hirl_jax import runtime
 applied = runtime.tune_malloc() if {tuned} else None
 libc = ctypes.CDLL("libc.so.6")

@@ -1,14 +1,10 @@
 """The runner's schedules (experiments/configs/schedule/): the fast CPU schedule still learns."""
 
-import os
-import sys
 
 import jax
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "experiments"))
-import run  # noqa: E402
+from experiments import run  # noqa: E402
 
 
 def test_fast_schedule_learns_pointmaze():

@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-import run
+from experiments import run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 _spec = importlib.util.spec_from_file_location(
