@@ -19,7 +19,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from hirl_jax.agent import Batch, TD3Hyper, TD3Nets, actor_step, critic_step, td3_init  # noqa: E402
+from hirl_jax.learner import Batch, TD3Hyper, TD3Nets, actor_step, critic_step, td3_init  # noqa: E402
 from hirl_jax.runtime import tune_malloc  # noqa: E402
 
 

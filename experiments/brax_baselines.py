@@ -20,6 +20,8 @@ import inspect
 import os
 import time
 
+from hirl_jax import run_folder
+
 ALGOS = ("brax_sac", "brax_ppo")
 # Set by the runner, so not settable through `brax.*`.
 RUNNER_SET = ("environment", "num_timesteps", "episode_length", "num_evals", "seed", "eval_env",
@@ -71,7 +73,7 @@ def run(cfg, blocks: int, out: str, t_start: float, on_rows) -> list[dict]:
   from omegaconf import OmegaConf
 
   import envs
-  from hirl_jax.runs import env_overrides_of
+  from hirl_jax.run_folder import env_overrides_of
   from hirl_jax.runtime import cpu_times, steal_share
 
   overrides = env_overrides_of({"env": cfg.env, "env_defaults": cfg.env_defaults,
@@ -113,7 +115,7 @@ def run(cfg, blocks: int, out: str, t_start: float, on_rows) -> list[dict]:
                   eval_env=eval_env, num_eval_envs=n_goals * cfg.eval_episodes,
                   wrap_env_fn=envs.brax_wrap, deterministic_eval=True, progress_fn=progress,
                   **kw)
-    ckpt = os.path.abspath(os.path.join(out, "checkpoints", f"seed_{s}"))
+    ckpt = os.path.abspath(run_folder.brax_seed_checkpoints(out, s))
     kwargs["checkpoint_logdir" if cfg.algo == "brax_sac" else "save_checkpoint_path"] = ckpt
     train(**kwargs)
     on_rows(rows, s + 1)

@@ -139,7 +139,7 @@ def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0
                      f"with --physics reference or c (the run's MJX env keeps its own)")
   import jax
 
-  from hirl_jax.runs import load_state, read_config
+  from hirl_jax.run_folder import load_state, read_config
 
   if read_config(out).get("workers", 1) > 1:  # a workers=N run: seed i is its own run
     out, seed = os.path.join(out, f"seed-{seed}"), 0

@@ -41,8 +41,8 @@ def run_merge_steps(c: dict) -> list[int]:
   trainer the runner builds from it (its budget is `steps` rounded up to whole eval blocks). For
   a run without phases (HIRO, a control) they are where HiRL's would be with the config's
   train.t_init and train.t_student."""
-  from hirl_jax import algos, runs
-  _, trainer, _, _ = runs.build_from_config(c)
+  from hirl_jax import algos, run_folder
+  _, trainer, _, _ = run_folder.build_from_config(c)
   if trainer.merge_steps or not trainer.cfg.hierarchical:
     return list(trainer.merge_steps)
   t = c["train"]

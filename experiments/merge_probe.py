@@ -80,13 +80,13 @@ def main(argv):
       return 2
   import jax
 
-  from hirl_jax import runs
+  from hirl_jax import run_folder
   try:
-    c = runs.read_config(a.out)
+    c = run_folder.read_config(a.out)
     if not str(c["algo"]).startswith("hirl"):
       raise ValueError(f"{a.out!r}: algo={c['algo']} has no student (merge_probe reads hirl, "
                        f"hirl_noex and hirl_norelabel runs)")
-    _, _, state, step = runs.load_state(a.out, a.step)
+    _, _, state, step = run_folder.load_state(a.out, a.step)
   except (ValueError, FileNotFoundError) as e:
     print(f"merge_probe.py: {e}", file=sys.stderr)
     return 2
@@ -96,7 +96,7 @@ def main(argv):
     return 2
   if a.episodes is not None:
     c["eval_episodes"] = a.episodes
-  env, trainer, hyper, _ = runs.build_from_config(c)
+  env, trainer, hyper, _ = run_folder.build_from_config(c)
   st = jax.tree.map(lambda x: x[a.seed], state)
   steps = int(st.steps)
   print(f"{c['algo']} {os.path.basename(os.path.normpath(a.out))}, seed {a.seed}, checkpoint "

@@ -9,9 +9,9 @@ checkpoints) must match, and so must the evaluation steps; the root seeds must d
 with the same `seed` draw related streams (`jax.random.split(PRNGKey(seed), seeds)`). `--allow KEY`
 lets one named setting differ (e.g. `train.shared_first_layer`, which a run made before it existed
 lacks, and which changes rounding only); the pooled config.yaml lists each run's value of it under
-`pooled_differences`. A run that lacks a key listed in `results.ADDED_KEYS` (added since it
+`pooled_differences`. A run that lacks a key listed in `run_folder.ADDED_KEYS` (added since it
 was written) is read at that key's old value, and keys since fixed by the algorithm's name
-(`results.REMOVED_KEYS`) are dropped.
+(`run_folder.REMOVED_KEYS`) are dropped.
 
 DIR gets what run.py writes (config.yaml, metrics.csv, summary.json, both plots) over all the
 pooled seeds, numbered in the order given; config.yaml's `pooled_from` names each run (its path
@@ -28,6 +28,7 @@ import sys
 
 
 from experiments import results  # noqa: E402
+from hirl_jax import run_folder  # noqa: E402
 
 # run.py's settings that do not change what a seed learns
 RUNNER_KEYS = ("seed", "seeds", "out", "compile", "logger", "checkpoint_every",
@@ -51,7 +52,7 @@ def _flat(d, prefix=""):
 def _load_config(folder):
   import yaml
   with open(os.path.join(folder, "config.yaml")) as f:
-    return results.as_current(yaml.safe_load(f))
+    return run_folder.as_current(yaml.safe_load(f))
 
 
 def check_poolable(folders, configs, allow=()) -> dict:

@@ -178,30 +178,6 @@ def seeds_for_power(draw_a, draw_b, power: float = 0.8, alpha: float = 0.05,
   return hi
 
 
-# Config keys added after runs were written ((section, key), section None for a top-level
-# key): a config.yaml without one was made with this value, the behaviour before the key
-# existed. run.py's resume=true and pool.py read such a run as if it held the key at that value.
-ADDED_KEYS = {("train", "student_init"): "fresh", (None, "env_defaults"): 1}
-# Config keys that the algorithm's name now fixes (hirl_jax.algos: hiro_norelabel is
-# Hiro(relabel=False)); older config.yaml files list them, always at the name's value.
-REMOVED_KEYS = (("train", "relabel"), ("train", "multi_policy"))
-
-
-def as_current(config: dict) -> dict:
-  """`config` (a run's config.yaml as a dict) with any ADDED_KEYS it lacks at their old value
-  and without REMOVED_KEYS."""
-  out = {k: dict(v) if isinstance(v, dict) else v for k, v in config.items()}
-  for section, k in REMOVED_KEYS:
-    if isinstance(out.get(section), dict):
-      out[section].pop(k, None)
-  for (section, k), v in ADDED_KEYS.items():
-    if section is None:
-      out.setdefault(k, v)
-    elif isinstance(out.get(section), dict) and k not in out[section]:
-      out[section][k] = v
-  return out
-
-
 FIRST_SUCCESS_THRESHOLD = 0.8  # issue 13: "time to success" is the first evaluation at >= 0.8
 
 

@@ -50,8 +50,10 @@ import sys
 import time
 
 
-from hirl_jax.runs import (ENV_DEFAULTS_ALLOWED, build_from_config, env_overrides_of,  # noqa: E402
-                           from_checkpoint, latest_checkpoint, to_checkpoint)
+from hirl_jax.run_folder import (  # noqa: E402
+    CHECKPOINTS, CONFIG, ENV_DEFAULTS_ALLOWED, MACHINE, METRICS, SUMMARY, as_current,
+    build_from_config, env_overrides_of, from_checkpoint, latest_checkpoint, seed_dir,
+    to_checkpoint)
 from hirl_jax.runtime import cpu_times, machine_info, steal_share  # noqa: E402
 from hirl_jax.train import QUICK_COMPILE, vmap_seeds  # noqa: E402
 
@@ -340,10 +342,9 @@ def _config_text(cfg) -> str:
 
 def _same_config(path: str, cfg) -> bool:
   """Whether cfg may resume the run whose config.yaml is at path: the same config but for
-  NOT_COMPARED and EXTENDABLE, the old config read as results.as_current gives it."""
-  from experiments import results
+  NOT_COMPARED and EXTENDABLE, the old config read as run_folder.as_current gives it."""
   from omegaconf import OmegaConf
-  old = results.as_current(OmegaConf.to_container(OmegaConf.load(path)))
+  old = as_current(OmegaConf.to_container(OmegaConf.load(path)))
   for k in NOT_COMPARED + EXTENDABLE:
     old.pop(k, None)
   return old == _config_dict(cfg, for_comparing=True)
@@ -372,15 +373,14 @@ def prepare_out(cfg, tc=None) -> str:
   """The results folder, checked before anything is compiled (UsageError if unusable); tc, the
   run's TrainConfig, decides whether resume=true may change `steps` (_check_extension)."""
   out = cfg.out or os.path.join("runs", f"{cfg.env}-{cfg.algo}")
-  cfg_path = os.path.join(out, "config.yaml")
-  ckpt = os.path.join(out, "checkpoints")
+  cfg_path = os.path.join(out, CONFIG)
+  ckpt = os.path.join(out, CHECKPOINTS)
   if cfg.resume:
     if not os.path.exists(cfg_path):
       raise UsageError(f"resume=true: out={out} holds no run (no config.yaml)")
     if not _same_config(cfg_path, cfg):
-      from experiments import results
       from omegaconf import OmegaConf
-      was = results.as_current(OmegaConf.to_container(OmegaConf.load(cfg_path)))
+      was = as_current(OmegaConf.to_container(OmegaConf.load(cfg_path)))
       if was.get("env_defaults") != cfg.env_defaults and _same_config(
           cfg_path, OmegaConf.merge(cfg, {"env_defaults": was.get("env_defaults")})):
         v = was.get("env_defaults")
@@ -404,7 +404,7 @@ def prepare_out(cfg, tc=None) -> str:
       with open(cfg_path, "w") as f:
         f.write(_config_text(cfg))
     return out
-  if (os.path.exists(os.path.join(out, "metrics.csv")) or os.path.exists(ckpt)
+  if (os.path.exists(os.path.join(out, METRICS)) or os.path.exists(ckpt)
       or os.path.exists(seed_dir(out, 0))):
     raise UsageError(f"out={out} already holds a run; pass resume=true to continue it, "
                      f"or pick another out")
@@ -437,16 +437,13 @@ class _Plots:
     return False
 
 
-MACHINE_JSON = "machine.json"  # one entry per start of a run (record_machine)
-
-
 def record_machine(out: str, from_step: int) -> None:
   """Appends this process's machine (`this_machine`) and the env step per seed it starts from
   to out/machine.json, so that a run resumed elsewhere names every machine its minutes came
   from. An unreadable machine.json is left as it is, with a warning: it is a
   note beside the results, not one of them."""
   from experiments import results
-  path = os.path.join(out, MACHINE_JSON)
+  path = os.path.join(out, MACHINE)
   entries = []
   if os.path.exists(path):
     try:
@@ -471,10 +468,10 @@ def this_machine() -> dict:
 def _write_results(cfg, out, rows, names, seeds, plots=True) -> dict:
   """metrics.csv, summary.json (over the first `seeds` seeds) and, with `plots`, both plots."""
   from experiments import results
-  results.write_csv(os.path.join(out, "metrics.csv"), rows)
+  results.write_csv(os.path.join(out, METRICS), rows)
   done = [r for r in rows if r["seed"] < seeds]  # brax's seeds run one after another
   summary = results.summarize(done, names, seeds)
-  results.write_json(os.path.join(out, "summary.json"), summary)
+  results.write_json(os.path.join(out, SUMMARY), summary)
   if plots:
     results.plot_learning_curves([(cfg.algo, done)], os.path.join(out, "learning_curves.png"))
     results.plot_best_final([(cfg.algo, summary)], os.path.join(out, "best_final.png"))
@@ -497,7 +494,7 @@ def main_brax(cfg, blocks, out, t_start) -> int:
   import envs
   from experiments import results
 
-  with open(os.path.join(out, "config.yaml"), "w") as f:
+  with open(os.path.join(out, CONFIG), "w") as f:
     f.write(_config_text(cfg))
   record_machine(out, 0)
   names = list(envs.TASKS[cfg.env].eval_goal_names)
@@ -505,7 +502,7 @@ def main_brax(cfg, blocks, out, t_start) -> int:
   written, plots = [0], _Plots()
 
   def on_rows(rows, seeds_done):
-    results.write_csv(os.path.join(out, "metrics.csv"), rows)
+    results.write_csv(os.path.join(out, METRICS), rows)
     if tb is not None:
       tb.write(rows[written[0]:])
     written[0] = len(rows)
@@ -528,11 +525,6 @@ SINGLE_THREAD = "--xla_cpu_multi_thread_eigen=false"  # XLA_FLAGS of each seed's
 POLL_S = 2.0  # how often the workers' parent looks for finished seeds
 
 
-def seed_dir(out: str, s: int) -> str:
-  """Seed s's own run folder under workers > 1 (an ordinary 1-seed run with only_seed=s)."""
-  return os.path.join(out, f"seed-{s}")
-
-
 def _seed_argv(argv: list[str], out: str, s: int, resume: bool) -> list[str]:
   own = ("out", "workers", "only_seed", "resume")
   return ([a for a in argv if a.split("=", 1)[0] not in own]
@@ -552,7 +544,7 @@ def _merge_seeds(cfg, out, names, done) -> dict | None:
     return None
   rows = []
   for s in range(k):
-    for r in results.read_rows(os.path.join(seed_dir(out, s), "metrics.csv")):
+    for r in results.read_rows(os.path.join(seed_dir(out, s), METRICS)):
       rows.append({**r, "seed": s})
   return _write_results(cfg, out, rows, names, k)
 
@@ -567,11 +559,11 @@ def main_workers(cfg, argv, out, blocks, names) -> int:
   import subprocess
 
   if not cfg.resume:
-    with open(os.path.join(out, "config.yaml"), "w") as f:
+    with open(os.path.join(out, CONFIG), "w") as f:
       f.write(_config_text(cfg))
 
   def finished(s):
-    return latest_checkpoint(os.path.join(seed_dir(out, s), "checkpoints")) == blocks
+    return latest_checkpoint(os.path.join(seed_dir(out, s), CHECKPOINTS)) == blocks
 
   done = {s for s in range(cfg.seeds) if cfg.resume and finished(s)}
   todo = [s for s in range(cfg.seeds) if s not in done]
@@ -590,7 +582,7 @@ def main_workers(cfg, argv, out, blocks, names) -> int:
         s, core = todo.pop(0), free.pop(0)
         d = seed_dir(out, s)
         os.makedirs(d, exist_ok=True)
-        resume = cfg.resume and os.path.exists(os.path.join(d, "config.yaml"))
+        resume = cfg.resume and os.path.exists(os.path.join(d, CONFIG))
         log = open(os.path.join(d, "run.log"), "a")
         # a process starts with the affinity of the thread that starts it (no preexec_fn,
         # which is unsafe in a process with JAX's threads)
@@ -691,7 +683,7 @@ def main(argv: list[str]) -> int:
   seeds = seeds_here(cfg)
   keys = seed_keys(cfg)
   trainer, init, block = _programs(cfg, trainer)
-  ckpt_dir = os.path.abspath(os.path.join(out, "checkpoints"))
+  ckpt_dir = os.path.abspath(os.path.join(out, CHECKPOINTS))
   manager = ocp.CheckpointManager(
       ckpt_dir, options=ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints,
                                                      keep_period=cfg.keep_every))
@@ -701,7 +693,7 @@ def main(argv: list[str]) -> int:
     start = latest_checkpoint(ckpt_dir)
     state = from_checkpoint(manager, start, jax.eval_shape(init, keys, hyper))
     done_steps = start * cfg.eval_every
-    rows = [r for r in results.read_rows(os.path.join(out, "metrics.csv"))
+    rows = [r for r in results.read_rows(os.path.join(out, METRICS))
             if r["step"] <= done_steps]
     # a resumed run's clock goes on from where the kept rows left it (rows written before the
     # column existed get an empty one)
@@ -710,7 +702,7 @@ def main(argv: list[str]) -> int:
     seconds_before = max((r["seconds"] or 0.0 for r in rows), default=0.0)
     print(f"resuming {out} from its checkpoint at {done_steps} env steps per seed")
   else:
-    with open(os.path.join(out, "config.yaml"), "w") as f:
+    with open(os.path.join(out, CONFIG), "w") as f:
       f.write(_config_text(cfg))
     state = init(keys, hyper)
   record_machine(out, start * cfg.eval_every)

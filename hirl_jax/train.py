@@ -29,7 +29,7 @@ import numpy as np
 from flax import struct
 
 from hirl_jax import algos
-from hirl_jax.agent import TD3Hyper, TD3Nets, TD3State, actor_step, critic_step, td3_init
+from hirl_jax.learner import TD3Hyper, TD3Nets, TD3State, actor_step, critic_step, td3_init
 from hirl_jax.algos.base import Algorithm, check_update_count
 from hirl_jax.algos.two_level import goal_dims_and_limits  # noqa: F401 (re-exported)
 from hirl_jax.buffer import ReplayBuffer, buffer_init
@@ -189,10 +189,10 @@ class Trainer:
       return mean
     k_n, k_u = jax.random.split(key)
     a = jnp.clip(mean + st.hyper.lo.explore_noise * jax.random.normal(k_n, mean.shape),
-                 nets.lo, nets.hi)
+                 nets.action_min, nets.action_max)
     if clean is not None:
       a = jnp.where(clean[:, None], mean, a)
-    return jnp.where(warm, _uniform(k_u, mean.shape, nets.lo, nets.hi), a)
+    return jnp.where(warm, _uniform(k_u, mean.shape, nets.action_min, nets.action_max), a)
 
   def subgoal(self, st: TrainState, env_state, key, warm, noise: bool, student_on=False):
     """New subgoals (N, G) and (N,) bool where a student proposed them (the algorithm's)."""

@@ -8,7 +8,7 @@ import numpy as np
 import quick
 from doubles import FreePointMaze
 from hirl_jax import hac, td3
-from hirl_jax.agent import Batch, TD3Hyper, TD3Nets, td3_init, td3_target
+from hirl_jax.learner import Batch, TD3Hyper, TD3Nets, td3_init, td3_target
 from hirl_jax import algos
 from hirl_jax.train import Hyper, make_train
 

@@ -10,7 +10,7 @@ import pytest
 import quick
 from doubles import FreePointMaze
 from hirl_jax import hirl
-from hirl_jax.agent import TD3Hyper, TD3Nets, actor_step, td3_init
+from hirl_jax.learner import TD3Hyper, TD3Nets, actor_step, td3_init
 from hirl_jax import algos
 from hirl_jax.algos.hirl import STUDENT_STREAM
 from hirl_jax.train import Hyper, make_train, stack_hypers

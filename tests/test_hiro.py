@@ -134,7 +134,7 @@ def test_shared_first_layer_scores_and_relabels_as_the_built_inputs():
   the first layer give the scores and the relabeled goals of the materialised (B, K, c, obs + G)
   inputs, on a real 300-300 actor with 15-D goals, states far from zero and a goal dim (0) that
   the low level's input zeroes in its state part."""
-  from hirl_jax.agent import TD3Hyper, TD3Nets, td3_init
+  from hirl_jax.learner import TD3Hyper, TD3Nets, td3_init
   nets = TD3Nets(45, 8, (-30.0,) * 8, (30.0,) * 8)
   actor = td3_init(nets, jax.random.PRNGKey(0), TD3Hyper()).actor
   dims, lim = np.arange(15), hiro.GOAL_LIMITS_15D

@@ -575,7 +575,7 @@ def test_env_defaults_rebuild_the_physics_a_run_was_made_with(tmp_path):
   env_defaults=1 is refused with that advice, before anything compiles."""
   from omegaconf import OmegaConf
 
-  from hirl_jax.runs import build_from_config, env_overrides_of, read_config
+  from hirl_jax.run_folder import build_from_config, env_overrides_of, read_config
   mjx_solver = {"solver": "mjx", "collision": "mjx", "iterations": 3}
   old_maze = {"timestep": 0.02, "solref_timeconst": 0.02, **mjx_solver}
   assert env_overrides_of({"env": "antmaze", "env_overrides": {}}) == old_maze
@@ -843,10 +843,10 @@ def test_load_policy_and_render_read_a_workers_run(workers_run):
   import jax
   import numpy as np
 
-  from hirl_jax import load_policy, runs
+  from hirl_jax import load_policy, run_folder
   for i in (0, 1):
     p = load_policy(str(workers_run), seed=i)
-    _, _, state, step = runs.load_state(str(workers_run / f"seed-{i}"))
+    _, _, state, step = run_folder.load_state(str(workers_run / f"seed-{i}"))
     assert p.seed == i and p.checkpoint == step and jax.tree.leaves(state)[0].shape[0] == 1
     for a, b in zip(jax.tree.leaves(p.state), jax.tree.leaves(state)):
       np.testing.assert_array_equal(a, b[0])
@@ -860,7 +860,7 @@ def test_load_policy_and_render_read_a_workers_run(workers_run):
   with pytest.raises(ValueError, match="seeds 0..1"):
     load_policy(str(workers_run), seed=2)
   with pytest.raises(ValueError, match="seed-<i>"):
-    runs.load_state(str(workers_run))
+    run_folder.load_state(str(workers_run))
   assert render.main([str(workers_run), "--seed", "1", "--every", "10", "--size", "64"]) == 0
 
 
@@ -1012,7 +1012,7 @@ def test_merge_probe_evaluates_the_high_level_merged_with_its_student(tiny_run, 
   import orbax.checkpoint as ocp
 
   from experiments import merge_probe
-  from hirl_jax import runs
+  from hirl_jax import run_folder
   args = TINY + ["algo=hirl", "train.t_init=400", "train.t_student=800"]  # one phase, 400-1200
   cfg = run.compose(args)
   _, trainer, hyper, _ = run.build(cfg)
@@ -1036,7 +1036,7 @@ def test_merge_probe_evaluates_the_high_level_merged_with_its_student(tiny_run, 
   out.mkdir()
   (out / "config.yaml").write_text(run._config_text(cfg))
   with ocp.CheckpointManager(str(out / "checkpoints")) as mgr:
-    mgr.save(1, args=ocp.args.StandardSave(runs.to_checkpoint(state)))
+    mgr.save(1, args=ocp.args.StandardSave(run_folder.to_checkpoint(state)))
     mgr.wait_until_finished()
   capsys.readouterr()
   assert merge_probe.main([str(out), "--seed", "1", "--beta", "0,0.25,1", "--repeats", "2",
@@ -1065,7 +1065,7 @@ def test_endings_sorts_the_evaluation_episodes(tiny_run, capsys):
   import jax
 
   from experiments import endings
-  from hirl_jax.runs import load_state
+  from hirl_jax.run_folder import load_state
   env, trainer, state, ck = load_state(str(tiny_run))
   n_ep = trainer.cfg.eval_episodes
   for seed in (0, 1):

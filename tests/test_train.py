@@ -15,7 +15,7 @@ import quick
 from doubles import FreePointMaze
 from envs.pendulum import Pendulum
 from hirl_jax import hiro
-from hirl_jax.agent import TD3Hyper
+from hirl_jax.learner import TD3Hyper
 from hirl_jax.buffer import buffer_sample
 from hirl_jax import algos
 from hirl_jax.train import (Hyper, TrainConfig, make_train, stack_hypers,

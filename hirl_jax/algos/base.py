@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hirl_jax.agent import TD3Nets, TD3State
+from hirl_jax.learner import TD3Nets, TD3State
 
 
 def check_update_count(cfg, level: str, n: float) -> None:

@@ -13,7 +13,7 @@ import jax
 import jax.numpy as jnp
 
 from hirl_jax import hac, hiro
-from hirl_jax.agent import Batch
+from hirl_jax.learner import Batch
 from hirl_jax.algos.two_level import TwoLevel
 
 

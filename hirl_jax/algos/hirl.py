@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from hirl_jax import hirl
-from hirl_jax.agent import actor_step, critic_step, td3_init
+from hirl_jax.learner import actor_step, critic_step, td3_init
 from hirl_jax.algos.hiro import Hiro
 from hirl_jax.buffer import buffer_sample, buffer_sample_recent
 

@@ -7,7 +7,7 @@ import dataclasses
 
 import jax.numpy as jnp
 
-from hirl_jax.agent import Batch, TD3Nets
+from hirl_jax.learner import Batch, TD3Nets
 from hirl_jax.algos.base import Algorithm
 from hirl_jax.buffer import buffer_add, buffer_sample
 

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hirl_jax import hiro
-from hirl_jax.agent import Batch, TD3Nets, td3_init
+from hirl_jax.learner import Batch, TD3Nets, td3_init
 from hirl_jax.algos.base import Algorithm, check_update_count
 from hirl_jax.buffer import buffer_add, buffer_sample
 
@@ -102,8 +102,8 @@ class TwoLevel(Algorithm):
     k_n, k_u, k_src = jax.random.split(key, 3)
     mean, from_student = self.proposed_subgoal(tr, st, obs, k_src, student_on)
     g = jnp.clip(mean + st.hyper.hi.explore_noise * jax.random.normal(k_n, mean.shape),
-                 nets.lo, nets.hi)
-    return jnp.where(warm, _uniform(k_u, mean.shape, nets.lo, nets.hi), g), from_student
+                 nets.action_min, nets.action_max)
+    return jnp.where(warm, _uniform(k_u, mean.shape, nets.action_min, nets.action_max), g), from_student
 
   def next_subgoal(self, tr, s, g, s_next):
     return hiro.goal_transition(s, g, s_next, tr.dims)

@@ -65,22 +65,22 @@ class TD3Nets:
     return td3.TwinCritic(tuple(self.hidden), self.q_bound, self.fused_critic, self.q_init)
 
   @property
-  def lo(self) -> jax.Array:
+  def action_min(self) -> jax.Array:
     return jnp.asarray(self.low, jnp.float32)
 
   @property
-  def hi(self) -> jax.Array:
+  def action_max(self) -> jax.Array:
     return jnp.asarray(self.high, jnp.float32)
 
   def act(self, actor_params, obs: jax.Array) -> jax.Array:
     """The deterministic policy pi(obs), any leading batch shape."""
-    return self.actor.apply(actor_params, obs, self.lo, self.hi)
+    return self.actor.apply(actor_params, obs, self.action_min, self.action_max)
 
   def act_split(self, actor_params) -> hiro.FirstLayerSplit:
     """pi(obs) as its first layer and the rest (`hiro.FirstLayerSplit`), for callers that
     build the first layer's pre-activation from parts (HIRO's correction)."""
     kernel, bias = td3.actor_first_layer(actor_params)
-    rest = lambda pre: td3.actor_after_first_layer(self.actor, actor_params, pre, self.lo, self.hi)
+    rest = lambda pre: td3.actor_after_first_layer(self.actor, actor_params, pre, self.action_min, self.action_max)
     return hiro.FirstLayerSplit(kernel, bias, rest)
 
   def q(self, critic_params, obs, action):
@@ -100,7 +100,7 @@ def td3_init(nets: TD3Nets, key: jax.Array, hp: TD3Hyper) -> TD3State:
   k_a, k_c = jax.random.split(key)
   obs = jnp.zeros((1, nets.obs_size))
   act = jnp.zeros((1, nets.action_size))
-  actor = nets.actor.init(k_a, obs, nets.lo, nets.hi)
+  actor = nets.actor.init(k_a, obs, nets.action_min, nets.action_max)
   critic = nets.critic.init(k_c, obs, act)
   return TD3State(actor=actor, critic=critic, actor_target=actor, critic_target=critic,
                   actor_opt=_adam(hp.actor_lr).init(actor),
@@ -127,7 +127,7 @@ def td3_target(nets: TD3Nets, st: TD3State, batch: Batch, key: jax.Array,
   actor, critic = ((st.actor_target, st.critic_target) if nets.use_targets
                    else (st.actor, st.critic))
   a_next = td3.target_policy_action(nets.act(actor, batch.next_obs), key,
-                                    hp.policy_noise, hp.noise_clip, nets.lo, nets.hi)
+                                    hp.policy_noise, hp.noise_clip, nets.action_min, nets.action_max)
   q1, q2 = nets.q(critic, batch.next_obs, a_next)
   y = td3.td_target(batch.reward, batch.discount, q1, q2, hp.gamma)
   return y if nets.q_bound is None else jnp.clip(y, -nets.q_bound, 0.0)

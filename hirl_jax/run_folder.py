@@ -24,6 +24,23 @@ from typing import Any, Callable
 import jax
 import jax.numpy as jnp
 
+# The run folder's layout (experiments/run.py writes it; this module reads it back)
+CONFIG = "config.yaml"  # the run's whole config, as composed
+METRICS = "metrics.csv"  # one row per (evaluation step, seed, goal)
+SUMMARY = "summary.json"  # results.summarize over the seeds
+MACHINE = "machine.json"  # one entry per start of the run (run.py record_machine)
+CHECKPOINTS = "checkpoints"  # orbax, a step per finished block (brax: seed_i/ per seed)
+
+
+def seed_dir(out: str, s: int) -> str:
+  """Seed s's own run folder under workers > 1 (an ordinary 1-seed run with only_seed=s)."""
+  return os.path.join(out, f"seed-{s}")
+
+
+def brax_seed_checkpoints(out: str, s: int) -> str:
+  """Where brax's own checkpointer keeps seed s's checkpoints (algo=brax_sac, brax_ppo)."""
+  return os.path.join(out, CHECKPOINTS, f"seed_{s}")
+
 
 def latest_checkpoint(path: str):
   """The newest complete checkpoint's index in `path` (None if none). Orbax writes each into a
@@ -81,7 +98,7 @@ def build_from_config(c: dict):
   env, env_overrides, env_defaults, algo, steps, eval_every, eval_episodes, train, hyper).
   Values are taken as given (experiments/run.py checks them first); lists become tuples."""
   import envs
-  from hirl_jax.agent import TD3Hyper
+  from hirl_jax.learner import TD3Hyper
   from hirl_jax import algos
   from hirl_jax.train import Hyper, make_train
 
@@ -98,13 +115,39 @@ def build_from_config(c: dict):
   return env, trainer, hyper, blocks
 
 
+# Config keys added after runs were written ((section, key), section None for a top-level
+# key): a config.yaml without one was made with this value, the behaviour before the key
+# existed. experiments/run.py's resume=true, pool.py and read_config read such a run as if it held the
+# key at that value.
+ADDED_KEYS = {("train", "student_init"): "fresh", (None, "env_defaults"): 1}
+# Config keys that the algorithm's name now fixes (hirl_jax.algos: hiro_norelabel is
+# Hiro(relabel=False)); older config.yaml files list them, always at the name's value.
+REMOVED_KEYS = (("train", "relabel"), ("train", "multi_policy"))
+
+
+def as_current(config: dict) -> dict:
+  """`config` (a run's config.yaml as a dict) with any ADDED_KEYS it lacks at their old value
+  and without REMOVED_KEYS."""
+  out = {k: dict(v) if isinstance(v, dict) else v for k, v in config.items()}
+  for section, k in REMOVED_KEYS:
+    if isinstance(out.get(section), dict):
+      out[section].pop(k, None)
+  for (section, k), v in ADDED_KEYS.items():
+    if section is None:
+      out.setdefault(k, v)
+    elif isinstance(out.get(section), dict) and k not in out[section]:
+      out[section][k] = v
+  return out
+
+
 def read_config(out: str) -> dict:
-  """OUT/config.yaml as a plain dict (ValueError if `out` holds no run)."""
+  """OUT/config.yaml as a plain dict in today's form (as_current; ValueError if `out` holds no
+  run)."""
   from omegaconf import OmegaConf
-  path = os.path.join(out, "config.yaml")
+  path = os.path.join(out, CONFIG)
   if not os.path.exists(path):
     raise ValueError(f"{out!r} holds no run (no config.yaml)")
-  return OmegaConf.to_container(OmegaConf.load(path))
+  return as_current(OmegaConf.to_container(OmegaConf.load(path)))
 
 
 def load_state(out: str, step: int | None = None):
@@ -120,7 +163,7 @@ def load_state(out: str, step: int | None = None):
                      f"its own run folder, {os.path.join(out, 'seed-<i>')} (load_state that; "
                      f"load_policy({out!r}, seed=i) does)")
   env, trainer, hyper, _ = build_from_config(c)
-  ckpt = os.path.abspath(os.path.join(out, "checkpoints"))
+  ckpt = os.path.abspath(os.path.join(out, CHECKPOINTS))
   step = latest_checkpoint(ckpt) if step is None else step
   if step is None:
     raise ValueError(f"{out!r} holds no complete checkpoint")
@@ -162,7 +205,7 @@ def load_policy(out: str, seed: int = 0, step: int | None = None) -> Policy:
     return _load_brax_policy(out, c, seed, step)
   if c.get("workers", 1) > 1:  # a workers=N run: seed i is its own run in out/seed-i
     _check_seed(out, seed, c["seeds"])
-    return dataclasses.replace(load_policy(os.path.join(out, f"seed-{seed}"), 0, step),
+    return dataclasses.replace(load_policy(seed_dir(out, seed), 0, step),
                                seed=seed)
   env, trainer, state, step = load_state(out, step)
   _check_seed(out, seed, jax.tree.leaves(state)[0].shape[0])
@@ -193,7 +236,7 @@ def _load_brax_policy(out: str, c: dict, seed: int, step: int | None) -> Policy:
   import envs
   from hirl_jax.train import PolicyCarry
   _check_seed(out, seed, c["seeds"])
-  folder = os.path.join(out, "checkpoints", f"seed_{seed}")
+  folder = brax_seed_checkpoints(out, seed)
   steps = brax_checkpoints(folder, c["algo"])
   if not steps or (step is not None and step not in steps):
     raise ValueError(f"{folder!r} holds no complete brax checkpoint"
