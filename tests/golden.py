@@ -11,18 +11,15 @@ tolerance; the whole run is compared exactly where the CPU and JAX are those tha
 file; do that only for a change that is meant to change the numbers, and say so in its commit.
 """
 
-import hashlib
 import json
 import os
-import platform
 
 import jax
-import jaxlib
 import numpy as np
 
 import quick  # noqa: E402
 from doubles import FreePointMaze  # noqa: E402
-from hirl_jax import algos  # noqa: E402
+from hirl_jax import algos, runtime  # noqa: E402
 from hirl_jax.train import make_train  # noqa: E402
 
 CONFIG = algos.train_config
@@ -72,20 +69,11 @@ def run(algo: str) -> dict:
 
 
 def machine() -> dict:
-  """What the floats depend on: the CPU model and its feature flags, JAX and jaxlib."""
-  model, flags = platform.processor(), ""
-  try:
-    with open("/proc/cpuinfo") as f:
-      for line in f:
-        key, _, value = line.partition(":")
-        if key.strip() == "model name":
-          model = value.strip()
-        elif key.strip() == "flags":
-          flags = " ".join(sorted(value.split()))
-  except OSError:
-    pass
-  return {"cpu": model, "cpu_flags": hashlib.sha256(flags.encode()).hexdigest()[:16],
-          "jax": jax.__version__, "jaxlib": jaxlib.__version__}
+  """What the floats depend on: hirl_jax.runtime.machine_info() (CPU model and family, its
+  instruction sets, JAX and jaxlib) without the core count, which taskset changes."""
+  info = runtime.machine_info()
+  info.pop("cores")
+  return info
 
 
 if __name__ == "__main__":

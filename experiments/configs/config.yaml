@@ -10,8 +10,8 @@ defaults:
   - optional env_algo: ${env}_${algo}  # env_algo/<env>_<algo>.yaml, where one exists
 
 env_defaults: 3  # the envs' defaults the run is made with: 3, today's; 2, Maze's contacts by
-                 # MJX's solver and collision, as in session 36; 1, also at 0.02 s, as before
-                 # session 36 (a config.yaml without this key is 1; hirl_jax/run_folder.py)
+                 # MJX's solver and collision; 1, Maze also at 0.02 s (a config.yaml without
+                 # this key is 1; hirl_jax/run_folder.py LEGACY_ENV_OVERRIDES)
 seeds: 1  # seeds run vmapped in one program
 seed: 0  # seed i uses PRNGKey(seed) split into `seeds` keys
 workers: 1  # processes the seeds run in. 1: every seed vmapped in this one program. N > 1: one
