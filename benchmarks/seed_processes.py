@@ -32,7 +32,7 @@ def steady_rate(out, workers, seeds):
   """Env steps/s of all seeds together between each run's first and last evaluation (so
   without start-up and loading): the vmapped run's `seconds` column directly; with workers,
   each seed process's own rate, times the processes that run at once."""
-  from experiments import results
+  from hirl_jax import run_folder
 
   def rate(rows):
     first, last = min(r["step"] for r in rows), max(r["step"] for r in rows)
@@ -40,8 +40,8 @@ def steady_rate(out, workers, seeds):
     return (last - first) / (t[last] - t[first])
 
   if workers == 1:
-    return seeds * rate(results.read_rows(os.path.join(out, "metrics.csv")))
-  rates = [rate(results.read_rows(os.path.join(out, f"seed-{s}", "metrics.csv")))
+    return seeds * rate(run_folder.read_rows(os.path.join(out, "metrics.csv")))
+  rates = [rate(run_folder.read_rows(os.path.join(out, f"seed-{s}", "metrics.csv")))
            for s in range(seeds)]
   return min(workers, seeds) * statistics.median(rates)
 

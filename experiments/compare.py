@@ -10,7 +10,7 @@ env steps and wall-clock minutes (the run's `seconds` column, compile included) 
 such evaluation, then the same medians over all seeds, those that never got there counting as
 last (`time_to_success_all`: the figure to hold a target against), beside the run's clock
 (`results.clock_seeds`: how many seeds shared that clock; minutes compare only between runs
-with the same one), the machine each run's minutes were measured on (`results.machines`, its machine.json), and
+with the same one), the machine each run's minutes were measured on (`run_folder.machines`, its machine.json), and
 how much CPU time the machine's hypervisor took from each run (`results.steal_summary`, from
 metrics.csv's `steal` column). With two or more runs it then prints, per eval goal, each other run against the
 first: the difference in IQM final and best success (first minus other) with a bootstrap 95 %
@@ -43,6 +43,7 @@ import numpy as np
 
 
 from experiments import results  # noqa: E402
+from hirl_jax import run_folder
 
 
 def _shown(path: str) -> str:
@@ -156,7 +157,7 @@ def main(argv):
   labels = [label_of(r, c) for r, c in zip(a.runs, configs)]
   clocks = [results.clock_seeds(c) for c in configs]
   w = max(34, *map(len, labels))  # the run column's width
-  rows = [results.read_rows(os.path.join(r, "metrics.csv")) for r in a.runs]
+  rows = [run_folder.read_rows(os.path.join(r, "metrics.csv")) for r in a.runs]
   summaries = []
   for r in a.runs:
     with open(os.path.join(r, "summary.json")) as f:
@@ -206,7 +207,7 @@ def main(argv):
   print("machine: what each run's minutes were measured on (machine.json); minutes compare "
         "between like machines")
   for label, r in zip(labels, a.runs):
-    names = list(dict.fromkeys(results.describe_machine(m) for m in results.machines(r)))
+    names = list(dict.fromkeys(results.describe_machine(m) for m in run_folder.machines(r)))
     print(f"  {label:{w}s} " + ("; ".join(names) if names else
                                 "not recorded (a run made before machine.json)"))
   print("steal: the share of the machine's CPU time its hypervisor took, over each run's "

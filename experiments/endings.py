@@ -67,9 +67,9 @@ def c_obs(env, data, t: int) -> np.ndarray:
 def rollout_c(env, trainer, st, model, starts, goals, record):
   """Episodes from `starts` (the env's reset states, batched) towards `goals` (N, goal size),
   stepped in MuJoCo C with `model`, the noise-free policy acting through `trainer.policy_step`
-  for every episode at once; returns success at the last step (N,) and `record(qpos, distance)`
-  with the observation ("obs", the policy's next input) after every env step, stacked on a
-  leading time axis."""
+  for every episode at once; returns success at the last step (N,) and `record(qpos, distance,
+  subgoal)` (the subgoal acted on in the step) with the observation ("obs", the policy's next
+  input) after every env step, stacked on a leading time axis."""
   import jax
   import jax.numpy as jnp
   import mujoco
@@ -97,7 +97,8 @@ def rollout_c(env, trainer, st, model, starts, goals, record):
       mujoco.mj_step(model, d, nstep=skip)
     q = np.stack([d.qpos.copy() for d in datas])
     obs = np.stack([c_obs(env, d, t + 1) for d in datas])
-    rec.append({**record(q, np.linalg.norm(q[:, :dims] - goals, axis=1)), "obs": obs})
+    rec.append({**record(q, np.linalg.norm(q[:, :dims] - goals, axis=1),
+                         np.asarray(carry.subgoal)), "obs": obs})
   rec = {k: np.stack([r[k] for r in rec]) for k in rec[0]}
   return rec["distance"][-1] < radius, rec
 
@@ -150,20 +151,21 @@ def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0
   st = jax.tree.map(lambda x: x[seed], state)
   ant = env.task.robot == "ant"
 
-  record = lambda qpos, dist: {"distance": dist, "xy": qpos[:, :2],  # noqa: E731
-                                "quat": qpos[:, 3:7] if ant else qpos[:, :0]}
+  nq = env._robot_nq  # the robot's qpos; a movable block's slide joints follow it
+  record = lambda qpos, dist, g: {"distance": dist, "xy": qpos[:, :2],  # noqa: E731
+                                   "quat": qpos[:, 3:7] if ant else qpos[:, :0],
+                                   "block": qpos[:, nq:], "subgoal": g}
+  import jax.numpy as jnp
+  goals = jnp.repeat(env.eval_goals, episodes, 0)  # eval_rollout's starts: its keys, its goals
+  starts = jax.jit(jax.vmap(trainer._reset))(
+      jax.random.split(jax.random.PRNGKey(key), goals.shape[0]), goals)
   if physics == "run":
     roll = jax.jit(lambda st, k: trainer.eval_rollout(
-        st, k, episodes, lambda es: record(es.data.qpos, es.info["distance"])))
+        st, k, episodes, lambda es, g: record(es.data.qpos, es.info["distance"], g)))
     es, _, _, rec = jax.device_get(roll(st, jax.random.PRNGKey(key)))
     success = es.info["success"]
-  else:  # the same starts as eval_rollout's: its keys, its goals
-    import jax.numpy as jnp
-
+  else:
     from envs.reference import reference_model
-    goals = jnp.repeat(env.eval_goals, episodes, 0)
-    starts = jax.jit(jax.vmap(trainer._reset))(
-        jax.random.split(jax.random.PRNGKey(key), goals.shape[0]), goals)
     import mujoco
     model = reference_model(env) if physics == "reference" else copy.copy(env.mj_model)
     if integrator is not None:
@@ -176,7 +178,13 @@ def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0
       model = with_timestep(model, timestep)
     success, rec = rollout_c(env, trainer, st, model, starts, np.asarray(goals), record)
   radius = env.config.success_radius
-  result = {"checkpoint": ck}
+  result = {"checkpoint": ck, "block_axes": env.task.block_axes,
+            "subgoal_limit": np.asarray(trainer.hi_nets.action_max) if trainer.cfg.hierarchical
+            else None}
+  c = trainer.cfg.c
+  # where the ant was when each segment's subgoal was proposed: (segments, N, 2)
+  proposed_at = np.concatenate([np.asarray(starts.data.qpos)[None, :, :2],
+                                rec["xy"][c - 1:-1:c]])
   for i, name in enumerate(env.eval_goal_names):
     sl = slice(i * episodes, (i + 1) * episodes)
     dist = rec["distance"][:, sl]
@@ -184,14 +192,17 @@ def endings(out: str, step=None, seed: int = 0, episodes: int = 50, key: int = 0
     within = dist < radius
     result[name] = {"kind": classify(success[sl], dist, up, radius),
                     "final_distance": dist[-1], "final_xy": rec["xy"][-1, sl],
-                    "first": np.where(within.any(0), within.argmax(0) + 1, -1)}
+                    "first": np.where(within.any(0), within.argmax(0) + 1, -1),
+                    "block": rec["block"][-1, sl],  # the block's final slide, per axis
+                    # each segment's proposal at its first step: (segments, N, subgoal size)
+                    "subgoals": rec["subgoal"][::c, sl], "proposed_at": proposed_at[:, sl]}
   return result
 
 
 def report(res: dict, show_xy: bool = False) -> str:
   lines = []
   for name, r in res.items():
-    if name == "checkpoint":
+    if name in ("checkpoint", "block_axes", "subgoal_limit"):
       continue
     kind, n = r["kind"], len(r["kind"])
     first = r["first"][kind == 0]
@@ -207,7 +218,34 @@ def report(res: dict, show_xy: bool = False) -> str:
     if show_xy and (kind != 0).any():
       lines.append("  failed episodes end at " + " ".join(
           f"({x:.1f}, {y:.1f})" for x, y in r["final_xy"][kind != 0]))
+    if res["block_axes"]:
+      lines.append(block_line(r["block"], res["block_axes"]))
+    if res["subgoal_limit"] is not None:
+      lines += subgoal_lines(r["subgoals"], r["proposed_at"], res["subgoal_limit"])
   return "\n".join(lines)
+
+
+def block_line(slide, axes: str) -> str:
+  """The movable block's final slide from its start (N, axes), over the episodes."""
+  moved = (np.abs(slide) > 1.0).any(1)
+  mean = ", ".join(f"{ax} {v:+.2f}" for ax, v in zip(axes, slide.mean(0)))
+  return (f"  block          moved more than 1 in {moved.sum()} of {len(moved)} episodes; final "
+          f"slide (mean) {mean}")
+
+
+def subgoal_lines(g, at, limit) -> list[str]:
+  """The high level's proposals g (segments, N, size): their size in x, y against the limit,
+  how often a component sits at its limit, and ant + subgoal in x, y (HIRO's relative subgoal's
+  target; HAC's subgoals are absolute) for the first, middle and last segments."""
+  xy, lim = g[..., :2], np.asarray(limit)
+  at_limit = np.mean(np.abs(g) >= 0.99 * lim)
+  target = at + xy
+  picks = {"first": 0, "middle": len(g) // 2, "last": len(g) - 1}
+  return [f"  subgoals       |(x, y)| {np.median(np.linalg.norm(xy, axis=-1)):.1f} (median) of "
+          f"limit {np.linalg.norm(lim[:2]):.1f}; {at_limit:.0%} of components at a limit",
+          "  ant + subgoal  " + ", ".join(
+              f"{k} segment ({target[i, :, 0].mean():5.1f}, {target[i, :, 1].mean():5.1f})"
+              for k, i in picks.items()) + " (mean)"]
 
 
 def main(argv):

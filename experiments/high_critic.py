@@ -20,9 +20,9 @@ def probe(out: str, seed: int = 0, grid: int = 5) -> list[dict]:
   import jax.numpy as jnp
   import numpy as np
 
-  from hirl_jax import run_folder
+  from hirl_jax import load_policy
 
-  pol = run_folder.load_policy(out, seed)
+  pol = load_policy(out, seed)
   if not pol.hierarchical:
     raise ValueError(f"{out!r}: algo {pol.trainer.algo.name if pol.trainer else 'brax'} has no "
                      "high level to probe")

@@ -33,7 +33,8 @@ import sys
 import numpy as np
 
 
-from experiments import results  # noqa: E402
+from experiments import results
+from hirl_jax import run_folder
 
 
 def run_merge_steps(c: dict) -> list[int]:
@@ -41,7 +42,7 @@ def run_merge_steps(c: dict) -> list[int]:
   trainer the runner builds from it (its budget is `steps` rounded up to whole eval blocks). For
   a run without phases (HIRO, a control) they are where HiRL's would be with the config's
   train.t_init and train.t_student."""
-  from hirl_jax import algos, run_folder
+  from hirl_jax import algos
   _, trainer, _, _ = run_folder.build_from_config(c)
   if trainer.merge_steps or not trainer.cfg.hierarchical:
     return list(trainer.merge_steps)
@@ -120,16 +121,6 @@ def recovery(rows, merges, goals, after) -> list[float]:
   return out
 
 
-def sign_test(diffs) -> dict:
-  """Counts of positive, negative and zero differences and the two-sided sign test's p (zeros
-  left out; None when all are zero)."""
-  from scipy import stats
-  up, down = sum(d > 0 for d in diffs), sum(d < 0 for d in diffs)
-  p = float(stats.binomtest(up, up + down, 0.5).pvalue) if up + down else None
-  return {"up": up, "down": down, "zero": len(diffs) - up - down, "p": p,
-          "mean": float(np.mean(diffs)) if diffs else None}
-
-
 def main(argv):
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("runs", nargs="+")
@@ -171,7 +162,7 @@ def main(argv):
   for folder in a.runs:
     with open(os.path.join(folder, "config.yaml")) as f:
       c = yaml.safe_load(f)
-    rows = results.read_rows(os.path.join(folder, "metrics.csv"))
+    rows = run_folder.read_rows(os.path.join(folder, "metrics.csv"))
     names = list(dict.fromkeys(r["goal"] for r in rows))
     goals = a.goal or names
     unknown = [g for g in goals if g not in names]
@@ -191,15 +182,14 @@ def main(argv):
           f"goals {'; '.join(goals)}; {len(merges)} {what} every {t['t_student']} steps from "
           f"{merges[0] if merges else '-'}")
     if a.recovery is not None:
-      t = sign_test(recovery(rows, merges, set(goals), a.recovery))
-      n = t["up"] + t["down"] + t["zero"]
-      if not n:
+      diffs = recovery(rows, merges, set(goals), a.recovery)
+      if not diffs:
         print(f"  no merge with evaluations at it and {a.recovery} steps later")
         continue
-      p = "-" if t["p"] is None else f"{t['p']:.2g}"
-      print(f"  success {a.recovery} steps after a merge minus at it: mean {t['mean']:+.3f} over "
-            f"{n} (seed, goal, merge); {t['up']} up, {t['down']} down, {t['zero']} equal; "
-            f"sign test p = {p}")
+      t = results.sign_test(diffs, np.zeros(len(diffs)))
+      print(f"  success {a.recovery} steps after a merge minus at it: mean "
+            f"{np.mean(diffs):+.3f} over {len(diffs)} (seed, goal, merge); {t['wins']} up, "
+            f"{t['losses']} down, {t['ties']} equal; sign test p = {t['p']:.2g}")
       continue
     if a.falls is not None:
       _print_falls(falls_by_offset(rows, merges, set(goals), a.falls), a.falls, a.split)

@@ -16,7 +16,7 @@ was written) is read at that key's old value, and keys since fixed by the algori
 DIR gets what run.py writes (config.yaml, metrics.csv, summary.json, both plots) over all the
 pooled seeds, numbered in the order given; config.yaml's `pooled_from` names each run (its path
 as given), its root seed, its seeds' numbers here and its `clock_seeds` (`results.clock_seeds`: how many
-seeds ran at once on its clock); machine.json gathers each run's machines (`results.machines`;
+seeds ran at once on its clock); machine.json gathers each run's machines (`run_folder.machines`;
 `{"run": path}` alone for a run made before machine.json). The `seconds` column stays each run's own wall clock: minutes
 to success in a pool are comparable only where its runs share `clock_seeds` and like CPUs, and
 compare.py marks a pool whose runs do not.
@@ -88,7 +88,7 @@ def pool(folders, at_step=None, allow=()) -> tuple[dict, list[dict], dict]:
   differences = check_poolable(folders, configs, allow)
   rows, pooled_from, offset, steps0 = [], [], 0, None
   for folder, c in zip(folders, configs):
-    rs = results.read_rows(os.path.join(folder, "metrics.csv"))
+    rs = run_folder.read_rows(os.path.join(folder, "metrics.csv"))
     if at_step is not None:
       try:
         rs = results.rows_up_to(rs, at_step, folder)
@@ -147,12 +147,12 @@ def main(argv):
   os.makedirs(a.out, exist_ok=True)
   with open(os.path.join(a.out, "config.yaml"), "w") as f:
     yaml.safe_dump(config, f, sort_keys=False)
-  results.write_csv(os.path.join(a.out, "metrics.csv"), rows)
-  results.write_json(os.path.join(a.out, "summary.json"), summary)
+  run_folder.write_csv(os.path.join(a.out, "metrics.csv"), rows)
+  run_folder.write_json(os.path.join(a.out, "summary.json"), summary)
   # the machines behind the pooled minutes; a run made before machine.json: an unknown one
   gathered = [{**m, "run": os.path.normpath(r)} for r in a.runs
-              for m in (results.machines(r) or [{}])]
-  results.write_json(os.path.join(a.out, "machine.json"), gathered)
+              for m in (run_folder.machines(r) or [{}])]
+  run_folder.write_json(os.path.join(a.out, "machine.json"), gathered)
   results.plot_learning_curves([(config["algo"], rows)], os.path.join(a.out, "learning_curves.png"))
   results.plot_best_final([(config["algo"], summary)], os.path.join(a.out, "best_final.png"))
   print(f"{config['algo']}: {summary['seeds']} seeds from {len(a.runs)} runs, to step "

@@ -5,23 +5,12 @@ Shared by run.py (which writes them after every evaluation) and compare.py.
 
 from __future__ import annotations
 
-import csv
-import json
 import os
 
 import numpy as np
 from scipy import stats
 
-
-def read_rows(path: str) -> list[dict]:
-  """metrics.csv as dicts with numbers parsed (goal names stay strings, empty cells None)."""
-  with open(path) as f:
-    rows = list(csv.DictReader(f))
-  for r in rows:
-    for k, v in r.items():
-      if k != "goal":
-        r[k] = None if v == "" else int(v) if k in ("step", "seed") else float(v)
-  return rows
+from hirl_jax.run_folder import write_atomically
 
 
 def rows_up_to(rows, at_step: int, folder: str) -> list[dict]:
@@ -220,29 +209,6 @@ def steal_summary(rows) -> dict | None:
   return {"mean": mean, "max": float(max(shares)), "blocks": len(shares)}
 
 
-def machines(folder: str) -> list[dict]:
-  """The machines a run folder's minutes came from: its machine.json (experiments/run.py
-  appends one entry per start, hirl_jax.runtime.machine_info, and pool.py gathers its runs'),
-  or for a workers > 1 run its seeds' (seed-<i>/machine.json, each entry with its `seed`).
-  [] for a run made before machine.json, or where it cannot be read."""
-  def read(path):
-    try:
-      with open(path) as f:
-        entries = json.load(f)
-    except (OSError, ValueError):
-      return []
-    return entries if isinstance(entries, list) else []
-
-  own = os.path.join(folder, "machine.json")
-  if os.path.exists(own):
-    return read(own)
-  out, s = [], 0
-  while os.path.isdir(os.path.join(folder, f"seed-{s}")):
-    out += [{**e, "seed": s} for e in read(os.path.join(folder, f"seed-{s}", "machine.json"))]
-    s += 1
-  return out
-
-
 def describe_machine(entry: dict) -> str:
   """One machine.json entry in words: 'AMD EPYC (family 25 model 17; avx2, avx512f), 2 cores,
   jax 0.10.2', and where JAX ran elsewhere than on that CPU its backend and device, e.g.
@@ -339,7 +305,7 @@ def plot_learning_curves(runs, path):
     ax.grid(alpha=0.3)
   axes.flat[0].legend(fontsize=8)
   fig.tight_layout()
-  fig.savefig(path, dpi=100)
+  write_atomically(path, lambda f: fig.savefig(f, format="png", dpi=100), binary=True)
   plt.close(fig)
 
 
@@ -370,25 +336,8 @@ def plot_best_final(runs, path):
     ax.set(title=f"eval goal ({g})", ylabel="success rate", ylim=(-0.03, 1.05))
   axes.flat[0].legend(fontsize=8)
   fig.tight_layout()
-  fig.savefig(path, dpi=100)
+  write_atomically(path, lambda f: fig.savefig(f, format="png", dpi=100), binary=True)
   plt.close(fig)
-
-
-def write_json(path, obj):
-  tmp = path + ".tmp"
-  with open(tmp, "w") as f:
-    json.dump(obj, f, indent=2)
-  os.replace(tmp, path)
-
-
-def write_csv(path, rows):
-  tmp = path + ".tmp"
-  with open(tmp, "w", newline="") as f:
-    fields = list(dict.fromkeys(k for r in rows for k in r))  # every column, first-seen order
-    w = csv.DictWriter(f, fieldnames=fields, restval="")
-    w.writeheader()
-    w.writerows(rows)
-  os.replace(tmp, path)
 
 
 LOGGERS = ("csv", "tensorboard")  # `logger=`: metrics.csv is always written; tensorboard adds

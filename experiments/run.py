@@ -44,17 +44,17 @@ this beats the vmap (`python benchmarks/seed_processes.py`); on an accelerator, 
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
 
 
-from hirl_jax.run_folder import (  # noqa: E402
-    CHECKPOINTS, CONFIG, ENV_DEFAULTS_ALLOWED, MACHINE, METRICS, SUMMARY, as_current,
-    build_from_config, env_overrides_of, from_checkpoint, latest_checkpoint, seed_dir,
-    to_checkpoint)
-from hirl_jax.runtime import cpu_times, machine_info, steal_share  # noqa: E402
+from hirl_jax import run_folder
+from hirl_jax.run_folder import (
+    BEST_FINAL, CHECKPOINTS, CONFIG, ENV_DEFAULTS_ALLOWED, LEARNING_CURVES, METRICS, SUMMARY,
+    Checkpoints, DamagedCheckpoint, FolderInUse, WriteFailed, as_current, build_from_config,
+    env_overrides_of, latest_checkpoint, record_machine, seed_dir)
+from hirl_jax.runtime import cpu_times, steal_share
 from hirl_jax.train import QUICK_COMPILE, vmap_seeds  # noqa: E402
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
@@ -282,10 +282,11 @@ def build(cfg):
   for k, v in hyper_kw.items():
     if k not in ("lo", "hi"):
       hyper_kw[k] = _typed(f"hyper.{k}", v, 0.0)
-  c = {k: cfg[k] for k in ("env", "env_defaults", "algo", "steps", "eval_every", "eval_episodes")}
+  top = {k: cfg[k] for k in ("env", "env_defaults", "algo", "steps", "eval_every",
+                             "eval_episodes")}
   try:
     env, trainer, hyper, blocks = build_from_config(
-        {**c, "env_overrides": OmegaConf.to_container(cfg.env_overrides), "train": train_kw,
+        {**top, "env_overrides": OmegaConf.to_container(cfg.env_overrides), "train": train_kw,
          "hyper": hyper_kw})
   except (ValueError, TypeError) as e:
     raise UsageError(str(e)) from None
@@ -309,11 +310,8 @@ def seeds_here(cfg) -> int:
 
 
 def seed_keys(cfg):
-  """The PRNG keys of the seeds this process trains: PRNGKey(seed) split into `seeds` keys, or
-  with `only_seed=i` the i-th of them alone, so that seed i has one stream however it runs."""
-  import jax
-  keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
-  return keys if cfg.only_seed is None else keys[cfg.only_seed:cfg.only_seed + 1]
+  """The PRNG keys of the seeds this process trains (run_folder.run_keys)."""
+  return run_folder.run_keys({"seed": cfg.seed, "seeds": cfg.seeds, "only_seed": cfg.only_seed})
 
 
 NOT_COMPARED = ("out", "compile", "tune_malloc", "keep_every")  # a run may resume elsewhere,
@@ -369,15 +367,38 @@ def _check_extension(cfg, tc, old_steps: int) -> None:
       f"with the new steps")
 
 
-def prepare_out(cfg, tc=None) -> str:
-  """The results folder, checked before anything is compiled (UsageError if unusable); tc, the
-  run's TrainConfig, decides whether resume=true may change `steps` (_check_extension)."""
+def prepare_out(cfg, tc=None):
+  """(the results folder, its lock), checked before anything is compiled (UsageError if
+  unusable or in use by another run); tc, the run's TrainConfig, decides whether resume=true
+  may change `steps` (_check_extension). The run holds the lock (run_folder.lock) until it
+  ends: close it to release."""
   out = cfg.out or os.path.join("runs", f"{cfg.env}-{cfg.algo}")
+  if cfg.resume and not os.path.exists(os.path.join(out, CONFIG)):
+    raise UsageError(f"resume=true: out={out} holds no run (no config.yaml)")
+  try:
+    os.makedirs(out, exist_ok=True)
+    probe = os.path.join(out, ".write_test")
+    with open(probe, "w") as f:
+      f.write("")
+    os.remove(probe)
+    held = run_folder.lock(out)
+  except OSError as e:
+    raise UsageError(f"out={out} cannot be written: {e.strerror}") from None
+  except FolderInUse as e:
+    raise UsageError(str(e)) from None
+  try:
+    _check_out(cfg, tc, out)
+  except BaseException:
+    held.close()
+    raise
+  return out, held
+
+
+def _check_out(cfg, tc, out) -> None:
+  """prepare_out's checks of the folder, under its lock."""
   cfg_path = os.path.join(out, CONFIG)
   ckpt = os.path.join(out, CHECKPOINTS)
   if cfg.resume:
-    if not os.path.exists(cfg_path):
-      raise UsageError(f"resume=true: out={out} holds no run (no config.yaml)")
     if not _same_config(cfg_path, cfg):
       from omegaconf import OmegaConf
       was = as_current(OmegaConf.to_container(OmegaConf.load(cfg_path)))
@@ -401,22 +422,12 @@ def prepare_out(cfg, tc=None) -> str:
         raise UsageError(f"resume=true: steps={cfg.steps} is below the {done * cfg.eval_every} "
                          f"env steps per seed that {ckpt} holds; pass steps >= that")
     if old_steps != cfg.steps:  # a new budget: config.yaml says what ran
-      with open(cfg_path, "w") as f:
-        f.write(_config_text(cfg))
-    return out
+      run_folder.write_text(cfg_path, _config_text(cfg))
+    return
   if (os.path.exists(os.path.join(out, METRICS)) or os.path.exists(ckpt)
       or os.path.exists(seed_dir(out, 0))):
     raise UsageError(f"out={out} already holds a run; pass resume=true to continue it, "
                      f"or pick another out")
-  try:
-    os.makedirs(out, exist_ok=True)
-    probe = os.path.join(out, ".write_test")
-    with open(probe, "w") as f:
-      f.write("")
-    os.remove(probe)
-  except OSError as e:
-    raise UsageError(f"out={out} cannot be written: {e.strerror}") from None
-  return out
 
 
 PLOT_EVERY_S = 60.0  # during a run, plots are redrawn at most this often (a redraw: ~2 s)
@@ -437,44 +448,16 @@ class _Plots:
     return False
 
 
-def record_machine(out: str, from_step: int) -> None:
-  """Appends this process's machine (`this_machine`) and the env step per seed it starts from
-  to out/machine.json, so that a run resumed elsewhere names every machine its minutes came
-  from. An unreadable machine.json is left as it is, with a warning: it is a
-  note beside the results, not one of them."""
-  from experiments import results
-  path = os.path.join(out, MACHINE)
-  entries = []
-  if os.path.exists(path):
-    try:
-      with open(path) as f:
-        entries = json.load(f)
-      if not isinstance(entries, list):
-        raise ValueError(f"a {type(entries).__name__}, not a list")
-    except (OSError, ValueError) as e:
-      print(f"run.py: {path} is unreadable ({e}); left as it is, this start not recorded",
-            file=sys.stderr)
-      return
-  results.write_json(path, entries + [{"from_step": from_step, **this_machine()}])
-
-
-def this_machine() -> dict:
-  """`hirl_jax.runtime.machine_info()` with JAX's backend and its first device's kind."""
-  import jax
-  return {**machine_info(), "backend": jax.default_backend(),
-          "device": jax.devices()[0].device_kind}
-
-
 def _write_results(cfg, out, rows, names, seeds, plots=True) -> dict:
   """metrics.csv, summary.json (over the first `seeds` seeds) and, with `plots`, both plots."""
   from experiments import results
-  results.write_csv(os.path.join(out, METRICS), rows)
+  run_folder.write_csv(os.path.join(out, METRICS), rows)
   done = [r for r in rows if r["seed"] < seeds]  # brax's seeds run one after another
   summary = results.summarize(done, names, seeds)
-  results.write_json(os.path.join(out, SUMMARY), summary)
+  run_folder.write_json(os.path.join(out, SUMMARY), summary)
   if plots:
-    results.plot_learning_curves([(cfg.algo, done)], os.path.join(out, "learning_curves.png"))
-    results.plot_best_final([(cfg.algo, summary)], os.path.join(out, "best_final.png"))
+    results.plot_learning_curves([(cfg.algo, done)], os.path.join(out, LEARNING_CURVES))
+    results.plot_best_final([(cfg.algo, summary)], os.path.join(out, BEST_FINAL))
   return summary
 
 
@@ -494,15 +477,14 @@ def main_brax(cfg, blocks, out, t_start) -> int:
   import envs
   from experiments import results
 
-  with open(os.path.join(out, CONFIG), "w") as f:
-    f.write(_config_text(cfg))
+  run_folder.write_text(os.path.join(out, CONFIG), _config_text(cfg))
   record_machine(out, 0)
   names = list(envs.TASKS[cfg.env].eval_goal_names)
   tb = results.TensorBoardLog(out, cfg.seeds) if "tensorboard" in loggers(cfg) else None
   written, plots = [0], _Plots()
 
   def on_rows(rows, seeds_done):
-    results.write_csv(os.path.join(out, METRICS), rows)
+    run_folder.write_csv(os.path.join(out, METRICS), rows)
     if tb is not None:
       tb.write(rows[written[0]:])
     written[0] = len(rows)
@@ -544,7 +526,7 @@ def _merge_seeds(cfg, out, names, done) -> dict | None:
     return None
   rows = []
   for s in range(k):
-    for r in results.read_rows(os.path.join(seed_dir(out, s), METRICS)):
+    for r in run_folder.read_rows(os.path.join(seed_dir(out, s), METRICS)):
       rows.append({**r, "seed": s})
   return _write_results(cfg, out, rows, names, k)
 
@@ -559,8 +541,7 @@ def main_workers(cfg, argv, out, blocks, names) -> int:
   import subprocess
 
   if not cfg.resume:
-    with open(os.path.join(out, CONFIG), "w") as f:
-      f.write(_config_text(cfg))
+    run_folder.write_text(os.path.join(out, CONFIG), _config_text(cfg))
 
   def finished(s):
     return latest_checkpoint(os.path.join(seed_dir(out, s), CHECKPOINTS)) == blocks
@@ -657,6 +638,8 @@ def apply_tune_malloc(cfg) -> None:
 
 
 def main(argv: list[str]) -> int:
+  """The command line: exit 0 done, 2 bad input (or a folder in use, or no checkpoint that
+  verifies), 3 non-finite numbers, 4 a write that failed (a full disk)."""
   t_start = time.perf_counter()  # the `seconds` column counts from here: compile included
   cpu_before = cpu_times()  # and the first block's `steal` share
   try:
@@ -664,18 +647,38 @@ def main(argv: list[str]) -> int:
     apply_tune_malloc(cfg)
     if cfg.algo.startswith("brax_"):
       blocks = build_brax(cfg, argv)
-      return main_brax(cfg, blocks, prepare_out(cfg), t_start)
-    env, trainer, hyper, blocks = build(cfg)
-    out = prepare_out(cfg, trainer.cfg)
+      out, held = prepare_out(cfg)
+    else:
+      env, trainer, hyper, blocks = build(cfg)
+      out, held = prepare_out(cfg, trainer.cfg)
   except UsageError as e:
     print(f"run.py: {e}", file=sys.stderr)
     return 2
-  if cfg.workers > 1:
-    return main_workers(cfg, argv, out, blocks, list(env.eval_goal_names))
+  try:
+    if cfg.algo.startswith("brax_"):
+      return main_brax(cfg, blocks, out, t_start)
+    if cfg.workers > 1:
+      return main_workers(cfg, argv, out, blocks, list(env.eval_goal_names))
+    return main_one(cfg, env, trainer, hyper, blocks, out, t_start, cpu_before)
+  except DamagedCheckpoint as e:
+    print(f"run.py: {e}", file=sys.stderr)
+    return 2
+  except (WriteFailed, OSError) as e:
+    last = latest_checkpoint(os.path.join(out, CHECKPOINTS))
+    at = f"step {last * cfg.eval_every}" if last else "none"
+    print(f"run.py: {e}; stopped. Everything written before is intact; the last complete "
+          f"checkpoint is {at} in {os.path.join(out, CHECKPOINTS)}: make room (or move the "
+          f"folder to a disk with room) and resume=true", file=sys.stderr)
+    return 4
+  finally:
+    held.close()
+
+
+def main_one(cfg, env, trainer, hyper, blocks, out, t_start, cpu_before) -> int:
+  """workers=1: this process trains its seeds, vmapped, block by block."""
   use_compilation_cache()
   import jax
   import numpy as np
-  import orbax.checkpoint as ocp
   from tqdm import tqdm
 
   from experiments import results
@@ -683,18 +686,13 @@ def main(argv: list[str]) -> int:
   seeds = seeds_here(cfg)
   keys = seed_keys(cfg)
   trainer, init, block = _programs(cfg, trainer)
-  ckpt_dir = os.path.abspath(os.path.join(out, CHECKPOINTS))
-  manager = ocp.CheckpointManager(
-      ckpt_dir, options=ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints,
-                                                     keep_period=cfg.keep_every))
+  checkpoints = Checkpoints(out, keep=cfg.keep_checkpoints, keep_every=cfg.keep_every)
   names = list(env.eval_goal_names)
   rows, start, seconds_before = [], 0, 0.0
   if cfg.resume:
-    start = latest_checkpoint(ckpt_dir)
-    state = from_checkpoint(manager, start, jax.eval_shape(init, keys, hyper))
+    state, start = checkpoints.restore_newest(jax.eval_shape(init, keys, hyper))
     done_steps = start * cfg.eval_every
-    rows = [r for r in results.read_rows(os.path.join(out, METRICS))
-            if r["step"] <= done_steps]
+    rows = run_folder.rows_to_resume(out, done_steps)
     # a resumed run's clock goes on from where the kept rows left it (rows written before the
     # column existed get an empty one)
     for r in rows:
@@ -702,8 +700,7 @@ def main(argv: list[str]) -> int:
     seconds_before = max((r["seconds"] or 0.0 for r in rows), default=0.0)
     print(f"resuming {out} from its checkpoint at {done_steps} env steps per seed")
   else:
-    with open(os.path.join(out, CONFIG), "w") as f:
-      f.write(_config_text(cfg))
+    run_folder.write_text(os.path.join(out, CONFIG), _config_text(cfg))
     state = init(keys, hyper)
   record_machine(out, start * cfg.eval_every)
   # Committed to one device like a restored state, so that a run and its resumption lower to
@@ -718,52 +715,60 @@ def main(argv: list[str]) -> int:
              desc=f"{cfg.env}/{cfg.algo}", dynamic_ncols=True)
   t_loop, steps_start = time.perf_counter(), start * cfg.eval_every
   plots = _Plots()
-  for b in range(start, blocks):
-    state, m = block(state, np.int32(b))
-    m = jax.device_get(m)
-    step = int(m["steps"][0])
-    seconds = seconds_before + time.perf_counter() - t_start
-    cpu_now = cpu_times()
-    steal, cpu_before = steal_share(cpu_before, cpu_now), cpu_now
-    losses = {k: m[k] for k in m if k.endswith(("_critic", "_actor", "_subgoals"))
-              or k in ("physics_resets", "nonfinite_losses", "nonfinite_params")}
-    for s in range(seeds):
-      for gi, g in enumerate(names):
-        rows.append({"step": step, "seconds": round(seconds, 2),
-                     "steal": None if steal is None else round(steal, 4), "seed": s, "goal": g,
-                     "success": float(m["success"][s, gi]),
-                     "any_success": float(m["any_success"][s, gi]),
-                     "return": float(m["return"][s, gi]),
-                     "final_distance": float(m["final_distance"][s, gi]),
-                     **{k: float(v[s]) for k, v in losses.items()}})
-    faulty = [s for s in range(seeds)
-              if m["nonfinite_losses"][s] > 0 or m["nonfinite_params"][s] > 0]
-    _write_results(cfg, out, rows, names, seeds, plots.due(final=b + 1 == blocks or bool(faulty)))
+  try:
+    for b in range(start, blocks):
+      state, m = block(state, np.int32(b))
+      m = jax.device_get(m)
+      step = int(m["steps"][0])
+      seconds = seconds_before + time.perf_counter() - t_start
+      cpu_now = cpu_times()
+      steal, cpu_before = steal_share(cpu_before, cpu_now), cpu_now
+      rows += _block_rows(m, step, seconds, steal, seeds, names)
+      faulty = [s for s in range(seeds)
+                if m["nonfinite_losses"][s] > 0 or m["nonfinite_params"][s] > 0]
+      _write_results(cfg, out, rows, names, seeds,
+                     plots.due(final=b + 1 == blocks or bool(faulty)))
+      if tb is not None:
+        tb.write(rows[-seeds * len(names):])
+      if faulty:  # stop at this chunk boundary; this block's state is not checkpointed
+        _report_nonfinite(cfg, m, faulty, step, checkpoints.path)
+        return 3
+      if (b + 1) % cfg.checkpoint_every == 0 or b + 1 == blocks:
+        checkpoints.save(b + 1, state)
+      bar.update(cfg.eval_every)
+      rate = (step - steps_start) * seeds / (time.perf_counter() - t_loop)
+      bar.set_postfix({"env steps/s": f"{rate:.0f}", **{
+          g: f"{np.mean(m['success'][:, gi]):.2f}" for gi, g in enumerate(names)}})
+  finally:
+    bar.close()
+    checkpoints.close()
     if tb is not None:
-      tb.write(rows[-seeds * len(names):])
-    if faulty:  # stop at this chunk boundary; this block's state is not checkpointed
-      bar.close()
-      manager.close()
-      s = faulty[0]
-      last = latest_checkpoint(ckpt_dir)
-      print(f"run.py: seed {s}: non-finite {'loss' if m['nonfinite_losses'][s] else 'params'} "
-            f"in the block ending at step {step} (seeds affected: {faulty}); stopped. The last "
-            f"good checkpoint is {'step ' + str(last * cfg.eval_every) if last else 'none'} "
-            f"in {ckpt_dir}", file=sys.stderr)
-      return 3
-    if (b + 1) % cfg.checkpoint_every == 0 or b + 1 == blocks:
-      manager.save(b + 1, args=ocp.args.StandardSave(to_checkpoint(state)))
-      manager.wait_until_finished()
-    bar.update(cfg.eval_every)
-    rate = (step - steps_start) * seeds / (time.perf_counter() - t_loop)
-    bar.set_postfix({"env steps/s": f"{rate:.0f}",
-                     **{g: f"{np.mean(m['success'][:, gi]):.2f}" for gi, g in enumerate(names)}})
-  bar.close()
-  manager.close()
-  if tb is not None:
-    tb.close()
+      tb.close()
   _print_summary(out, results.summarize(rows, names, seeds), names)
   return 0
+
+
+def _block_rows(m, step, seconds, steal, seeds, names) -> list[dict]:
+  """metrics.csv's rows of one block's metrics `m`: one per (seed, eval goal)."""
+  losses = {k: m[k] for k in m if k.endswith(("_critic", "_actor", "_subgoals"))
+            or k in ("physics_resets", "nonfinite_losses", "nonfinite_params")}
+  return [{"step": step, "seconds": round(seconds, 2),
+           "steal": None if steal is None else round(steal, 4), "seed": s, "goal": g,
+           "success": float(m["success"][s, gi]),
+           "any_success": float(m["any_success"][s, gi]),
+           "return": float(m["return"][s, gi]),
+           "final_distance": float(m["final_distance"][s, gi]),
+           **{k: float(v[s]) for k, v in losses.items()}}
+          for s in range(seeds) for gi, g in enumerate(names)]
+
+
+def _report_nonfinite(cfg, m, faulty, step, ckpt_dir) -> None:
+  s = faulty[0]
+  last = latest_checkpoint(ckpt_dir)
+  print(f"run.py: seed {s}: non-finite {'loss' if m['nonfinite_losses'][s] else 'params'} "
+        f"in the block ending at step {step} (seeds affected: {faulty}); stopped. The last "
+        f"good checkpoint is {'step ' + str(last * cfg.eval_every) if last else 'none'} "
+        f"in {ckpt_dir}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -54,7 +54,6 @@ class TD3Nets:
   q_bound: float | None = None  # critics in [-q_bound, 0] (HAC), TD targets clipped to it
   q_init: float | None = None  # a bounded critic's value at initialisation (td3.TwinCritic)
   use_targets: bool = True  # False: TD targets from the online networks (HAC)
-  fused_critic: bool = False  # the twin critics' layers stacked, one op each (td3.TwinCritic)
 
   @property
   def actor(self) -> td3.Actor:
@@ -62,7 +61,7 @@ class TD3Nets:
 
   @property
   def critic(self) -> td3.TwinCritic:
-    return td3.TwinCritic(tuple(self.hidden), self.q_bound, self.fused_critic, self.q_init)
+    return td3.TwinCritic(tuple(self.hidden), self.q_bound, self.q_init)
 
   @property
   def action_min(self) -> jax.Array:

@@ -63,32 +63,17 @@ class TwinCritic(nn.Module):
   """Q1(s, a), Q2(s, a): two independent MLPs on [s, a]. With `bound` = H the outputs are
   -H sigmoid(f + offset), i.e. in [-H, 0] (HAC's bounded critic); with `q_init` the offset
   makes a critic whose MLP outputs f = 0 read q_init (HAC's optimistic initialisation near 0),
-  without it the offset is 0 (Q = -H / 2 at f = 0).
-
-  `fused=True` keeps the two MLPs' params stacked on a leading axis of 2 under "q" (flax
-  `nn.vmap`), so each layer of both critics is one XLA op: the first layer, whose input both
-  share, is one matmul of width 2 x hidden, the others batched matmuls. The default keeps them
-  as two modules "q1" and "q2" (on this CPU the fused layout is not faster:
-  `benchmarks/critic_layout.py`). The functions are the same (`fuse_twin_params`
-  converts; `tests/test_td3_buffer.py` checks outputs and gradients); the independent
-  initialisation of the two critics is the same distribution, not the same draws."""
+  without it the offset is 0 (Q = -H / 2 at f = 0). The two MLPs are modules "q1" and "q2"."""
 
   hidden: Sequence[int] = (300, 300)
   bound: float | None = None
-  fused: bool = False
   q_init: float | None = None
 
   @nn.compact
   def __call__(self, obs, action):
     x = jnp.concatenate([obs, action], axis=-1)
-    if self.fused:
-      twins = nn.vmap(MLP, variable_axes={"params": 0}, split_rngs={"params": True},
-                      in_axes=None, out_axes=0, axis_size=2)
-      q = twins(self.hidden, 1, name="q")(x)[..., 0]
-      q1, q2 = q[0], q[1]
-    else:
-      q1 = MLP(self.hidden, 1, name="q1")(x)[..., 0]
-      q2 = MLP(self.hidden, 1, name="q2")(x)[..., 0]
+    q1 = MLP(self.hidden, 1, name="q1")(x)[..., 0]
+    q2 = MLP(self.hidden, 1, name="q2")(x)[..., 0]
     return _bounded(q1, self.bound, self.q_init), _bounded(q2, self.bound, self.q_init)
 
 
@@ -110,18 +95,12 @@ def _bounded(q, bound, q_init=None):
 
 
 def twin_q1(critic: TwinCritic, params, obs, action):
-  """Q1 alone (the actor's objective): with fused params only Q1's slice is evaluated."""
+  """Q1 alone (the actor's objective)."""
   x = jnp.concatenate([obs, action], axis=-1)
-  p = (jax.tree.map(lambda w: w[0], params["params"]["q"]) if critic.fused
-       else params["params"]["q1"])
-  q = MLP(critic.hidden, 1).apply({"params": p}, x)[..., 0]
+  q = MLP(critic.hidden, 1).apply({"params": params["params"]["q1"]}, x)[..., 0]
   return _bounded(q, critic.bound, critic.q_init)
 
 
-def fuse_twin_params(plain):
-  """`TwinCritic(fused=False)` params -> the same critics as `TwinCritic(fused=True)` params."""
-  p = plain["params"]
-  return {"params": {"q": jax.tree.map(lambda a, b: jnp.stack([a, b]), p["q1"], p["q2"])}}
 
 
 def target_policy_action(mean_action: jax.Array, key: jax.Array, noise_std, noise_clip,

@@ -63,7 +63,6 @@ class TrainConfig:
   update_ratio: float = 1.0  # 1.0 keeps the paper's updates per env step; less trades it for speed
   policy_delay: int = 2  # critic steps per actor step, at both levels
   segments_per_iter: int = 2  # so that one iteration owes whole high-level actor steps
-  fused_critics: bool = False  # twin critics as one stacked network (same maths; td3.TwinCritic)
 
   def __post_init__(self):
     if isinstance(self.algo, str):
@@ -342,8 +341,9 @@ class Trainer:
   def eval_rollout(self, st: TrainState, key: jax.Array, n_ep: int, record=None):
     """The evaluation's episodes: `n_ep` noise-free episodes per eval goal (goal-major), the
     high level alone choosing every subgoal. Returns the final env states, each episode's
-    return and whether it succeeded at any step, and `record(env_state)` after every env step
-    stacked on a leading time axis (None without `record`; experiments/endings.py)."""
+    return and whether it succeeded at any step, and `record(env_state, subgoal)` after every
+    env step (the subgoal the low level acted on in it; a flat policy's is empty) stacked on a
+    leading time axis (None without `record`; experiments/endings.py)."""
     env, cfg, algo = self.env, self.cfg, self.algo
     goals = env.eval_goals
     n_goals = goals.shape[0]
@@ -360,7 +360,7 @@ class Trainer:
                                                      False, False))
         g2 = algo.next_subgoal(self, es.obs, g, es2.obs)
         return (es2, g2, ret + es2.reward, anyok | es2.info["success"]), (
-            None if record is None else record(es2))
+            None if record is None else record(es2, g))
 
       (es, _, ret, anyok), rec = jax.lax.scan(step, (es, g, ret, anyok), None, cfg.c)
       return (es, ret, anyok), rec

@@ -15,6 +15,7 @@ from hirl_jax import runtime
 
 from experiments import compare  # noqa: E402
 from experiments import results  # noqa: E402
+from hirl_jax import run_folder
 from experiments import run  # noqa: E402
 
 
@@ -142,7 +143,7 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
   assert len(calls) == 2
   ckpt = "checkpoint_logdir" if algo == "brax_sac" else "save_checkpoint_path"
   assert calls[1][ckpt] == os.path.abspath(out / "checkpoints" / "seed_1")
-  rows = results.read_rows(str(out / "metrics.csv"))
+  rows = run_folder.read_rows(str(out / "metrics.csv"))
   assert len(rows) == 2 * 2 * 3  # seeds x evaluations x goals
   for r in rows:
     i, b = ["16,0", "16,16", "0,16"].index(r["goal"]), [2010, 4020].index(r["step"])
@@ -162,7 +163,7 @@ def test_runner_turns_brax_evaluations_into_the_projects_rows(algo, tmp_path, mo
   for f in ("config.yaml", "learning_curves.png", "best_final.png"):
     assert (out / f).stat().st_size > 0, f
   assert json.loads((out / "machine.json").read_text()) == [{"from_step": 0,
-                                                             **run.this_machine()}]
+                                                             **run_folder.this_machine()}]
   assert compare.main([str(out), str(out), "--out", str(tmp_path / "cmp")]) == 0
 
 

@@ -17,7 +17,7 @@ import textwrap
 import numpy as np
 
 import quick
-from experiments import results
+from hirl_jax import run_folder
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -122,7 +122,7 @@ def test_brax_sac_learns_the_point_mazes_first_goal(tmp_path):
           "eval_episodes=5", "brax.min_replay_size=1000", "brax.batch_size=128", f"out={out}")
   untrained = json.loads(before.read_text())
   n_goals = 3  # eval goals dealt round robin: brax's mean over envs is 1/3 of a goal's mean
-  rows = [r for r in results.read_rows(str(out / "metrics.csv")) if r["goal"] == "16,0"]
+  rows = [r for r in run_folder.read_rows(str(out / "metrics.csv")) if r["goal"] == "16,0"]
   assert len(rows) == 3, rows
   print("before training:", {k: v for k, v in untrained.items() if k.endswith("_0")},
         "\nafter:", [(r["step"], r["success"], r["final_distance"]) for r in rows])

@@ -22,7 +22,7 @@ def test_c_episodes_follow_the_mjx_evaluation_on_the_same_model():
   env, trainer, hyper, _ = run.build(cfg)
   st = trainer.init(jax.random.PRNGKey(1), hyper)
   key, n_ep = jax.random.PRNGKey(4), 2
-  record = lambda es: (es.info["distance"], es.obs)  # noqa: E731
+  record = lambda es, g: (es.info["distance"], es.obs)  # noqa: E731
   _, _, _, (dist_mjx, obs_mjx) = jax.jit(
       lambda st, k: trainer.eval_rollout(st, k, n_ep, record))(st, key)
   goals = jnp.repeat(env.eval_goals, n_ep, 0)
@@ -32,7 +32,7 @@ def test_c_episodes_follow_the_mjx_evaluation_on_the_same_model():
   d.qpos[:], d.qvel[:] = np.asarray(starts.data.qpos[0]), np.asarray(starts.data.qvel[0])
   np.testing.assert_array_equal(endings.c_obs(env, d, 0), np.asarray(starts.obs[0]))
   success, rec = endings.rollout_c(env, trainer, st, env.mj_model, starts, np.asarray(goals),
-                                   lambda q, dist: {"distance": dist})
+                                   lambda q, dist, g: {"distance": dist})
   dist_mjx = np.asarray(dist_mjx)
   assert rec["distance"].shape == dist_mjx.shape == (60, 6)
   np.testing.assert_allclose(rec["distance"], dist_mjx, atol=1e-4)

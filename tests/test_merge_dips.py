@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from experiments import merge_dips  # noqa: E402
-from experiments import results  # noqa: E402
+from hirl_jax import run_folder
 from experiments import run  # noqa: E402
 
 
@@ -53,7 +53,7 @@ def _run_folder(tmp_path):
                      "eval_every=2000"])
   (d / "config.yaml").write_text(run._config_text(cfg))
   rows = [{**r, "step": 12000 + 800 * r["step"], "seconds": 1.0} for r in _rows()]
-  results.write_csv(str(d / "metrics.csv"), rows)
+  run_folder.write_csv(str(d / "metrics.csv"), rows)
   return d, rows
 
 
@@ -73,7 +73,7 @@ def test_main_on_a_run_folder_and_its_refusals(tmp_path, capsys):
   brax.mkdir()
   (brax / "config.yaml").write_text(run._config_text(run.compose(["env=pointmaze",
                                                                    "algo=brax_sac"])))
-  results.write_csv(str(brax / "metrics.csv"), rows)
+  run_folder.write_csv(str(brax / "metrics.csv"), rows)
   assert merge_dips.main([str(brax)]) == 2
   assert "brax_sac" in capsys.readouterr().err
 
@@ -122,15 +122,6 @@ def test_recovery_pairs_each_merge_with_a_later_evaluation_in_its_phase():
   # a later evaluation past the next merge belongs to that phase: not paired
   assert merge_dips.recovery(_rows(), [10, 12, 20], {"a"}, 2) == [1.0, 1.0]
   assert merge_dips.recovery(_rows(), [10, 20], {"b"}, 2) == [0.0] * 4
-
-
-def test_sign_test_has_the_binomial_answer():
-  t = merge_dips.sign_test([1.0, 1.0, 1.0, 1.0, 0.0])
-  assert (t["up"], t["down"], t["zero"]) == (4, 0, 1)
-  assert t["p"] == pytest.approx(2 / 16) and t["mean"] == pytest.approx(0.8)
-  t = merge_dips.sign_test([0.5, -0.25, 0.25, -0.5, 0.1])
-  assert (t["up"], t["down"]) == (3, 2) and t["p"] == pytest.approx(1.0)
-  assert merge_dips.sign_test([0.0, 0.0])["p"] is None
 
 
 def test_main_prints_the_recovery_and_refuses_bad_offsets(tmp_path, capsys):

@@ -10,6 +10,7 @@ import yaml
 from experiments import compare  # noqa: E402
 from experiments import pool  # noqa: E402
 from experiments import results  # noqa: E402
+from hirl_jax import run_folder
 
 GOALS = ("16,0", "0,16")
 
@@ -32,9 +33,9 @@ def _run(folder, seed, success, steps=(100, 200), changes=None, **more):
   rows = [{"step": step, "seconds": 10.0 * step, "seed": k, "goal": g,
            "success": v if g == GOALS[0] else 1.0 - v}
           for k, vs in enumerate(success) for step, v in zip(steps, vs) for g in GOALS]
-  results.write_csv(os.path.join(folder, "metrics.csv"), rows)
-  results.write_json(os.path.join(folder, "summary.json"),
-                     results.summarize(results.read_rows(os.path.join(folder, "metrics.csv")),
+  run_folder.write_csv(os.path.join(folder, "metrics.csv"), rows)
+  run_folder.write_json(os.path.join(folder, "summary.json"),
+                     results.summarize(run_folder.read_rows(os.path.join(folder, "metrics.csv")),
                                        list(GOALS), len(success)))
   return str(folder)
 
@@ -314,10 +315,10 @@ def test_compare_prints_each_runs_steal(tmp_path, capsys):
   a = _run(tmp_path / "a", 0, [[0.9, 0.5]])  # no steal column, as before session 38
   b = _run(tmp_path / "b", 1, [[0.2, 1.0]])
   path = os.path.join(b, "metrics.csv")
-  rows = results.read_rows(path)
+  rows = run_folder.read_rows(path)
   for r in rows:  # blocks of 1,000 s each: 0.1 then 0.3
     r["steal"] = 0.1 if r["step"] == 100 else 0.3
-  results.write_csv(path, rows)
+  run_folder.write_csv(path, rows)
   assert compare.main([a, b, "--out", str(tmp_path / "cmp")]) == 0
   lines = capsys.readouterr().out.splitlines()
   steal = lines[[l.startswith("steal:") for l in lines].index(True) + 1:][:2]
@@ -337,8 +338,8 @@ def test_machines_of_a_run_a_workers_run_and_a_pool(tmp_path, capsys):
   b = _run(tmp_path / "b", 1, [[0.2, 1.0]])
   resumed_on = {**EPYC, "from_step": 100, "cpu": "Intel Xeon", "cpu_family": "6",
                 "cpu_model": "143", "isa": ["avx2"], "cores": 1}
-  results.write_json(os.path.join(b, "machine.json"), [EPYC, resumed_on])
-  assert results.machines(a) == [] and results.machines(b) == [EPYC, resumed_on]
+  run_folder.write_json(os.path.join(b, "machine.json"), [EPYC, resumed_on])
+  assert run_folder.machines(a) == [] and run_folder.machines(b) == [EPYC, resumed_on]
   assert results.describe_machine(EPYC) == "AMD EPYC (family 25 model 17; avx2, avx512f), 2 cores, jax 0.10.2"
   assert results.describe_machine({}) == "unknown CPU"
   assert results.describe_machine({**EPYC, "backend": "cpu", "device": "cpu"}) == (
@@ -348,8 +349,8 @@ def test_machines_of_a_run_a_workers_run_and_a_pool(tmp_path, capsys):
   w = _run(tmp_path / "w", 2, [[0.2, 1.0], [0.8, 0.1]], workers=2)  # seeds in seed-<i>/
   for s in (0, 1):
     os.makedirs(os.path.join(w, f"seed-{s}"))
-    results.write_json(os.path.join(w, f"seed-{s}", "machine.json"), [{**EPYC, "cores": 1}])
-  assert results.machines(w) == [{**EPYC, "cores": 1, "seed": 0}, {**EPYC, "cores": 1, "seed": 1}]
+    run_folder.write_json(os.path.join(w, f"seed-{s}", "machine.json"), [{**EPYC, "cores": 1}])
+  assert run_folder.machines(w) == [{**EPYC, "cores": 1, "seed": 0}, {**EPYC, "cores": 1, "seed": 1}]
   assert compare.main([a, b, w, "--out", str(tmp_path / "cmp")]) == 0
   lines = capsys.readouterr().out.splitlines()
   at = [l.startswith("machine:") for l in lines].index(True)

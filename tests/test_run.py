@@ -14,29 +14,13 @@ import numpy as np
 import pytest
 
 from experiments import compare  # noqa: E402
-from hirl_jax import runtime  # noqa: E402
+from hirl_jax import run_folder, runtime
 from doubles import FreePointMaze, free_point_maze  # noqa: E402
 from experiments import render  # noqa: E402
 from experiments import results  # noqa: E402
 from experiments import run  # noqa: E402
 
-# compile=quick: these runs' cost is compiling (tests/quick.py)
-TINY = ["env=pointmaze", "seeds=2", "steps=1600", "eval_every=800", "eval_episodes=2",
-        "train.warmup_steps=800", "train.batch_size=32", "train.buffer_size=2000",
-        "train.hidden_lo=[32,32]", "train.hidden_hi=[32,32]", "train.num_envs=2", "compile=quick"]
-
-
-CLOCK_COLUMNS = ("seconds", "steal")  # what the machine's speed sets, not the run's numbers
-
-
-def _without_clock(path):
-  """metrics.csv's cells as written (strings, header included), without the `seconds` and
-  `steal` columns."""
-  with open(path, newline="") as f:
-    rows = list(csv.reader(f))
-  keep = [i for i, k in enumerate(rows[0]) if k not in CLOCK_COLUMNS]
-  assert len(keep) == len(rows[0]) - len(CLOCK_COLUMNS), rows[0]
-  return [[row[i] for i in keep] for row in rows]
+from tiny import CLOCK_COLUMNS, TINY, without_clock as _without_clock
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -78,10 +62,10 @@ def test_tiny_run_writes_every_file(tiny_run):
           "hi_critic", "lo_actor", "hi_actor"} <= set(rows[0])
   for f in ("config.yaml", "learning_curves.png", "best_final.png"):
     assert (out / f).stat().st_size > 0, f
-  assert sorted(os.listdir(out / "checkpoints")) == ["1", "2"]
+  assert sorted(os.listdir(out / "checkpoints")) == ["1", "2", "digest-1.json", "digest-2.json"]
   # what ran it: one start, from step 0
   assert json.loads((out / "machine.json").read_text()) == [{"from_step": 0,
-                                                             **run.this_machine()}]
+                                                             **run_folder.this_machine()}]
 
 
 def test_plots_are_redrawn_at_the_end_and_at_most_every_plot_every_s(monkeypatch):
@@ -104,7 +88,7 @@ def test_seconds_and_first_success(tiny_run):
   goal and seed, the step and the seconds of the first evaluation at success >= 0.8, recomputed
   here from the rows."""
   summary = json.loads((tiny_run / "summary.json").read_text())
-  rows = results.read_rows(str(tiny_run / "metrics.csv"))
+  rows = run_folder.read_rows(str(tiny_run / "metrics.csv"))
   secs = {r["step"]: r["seconds"] for r in rows}
   assert len({(r["step"], r["seconds"]) for r in rows}) == 2  # one clock reading per evaluation
   assert 0 < secs[800] < secs[1600]
@@ -121,7 +105,7 @@ def test_seconds_and_first_success(tiny_run):
 def test_steal_per_block(tiny_run):
   """metrics.csv's `steal` is, per evaluation, the share of the machine's CPU time stolen since
   the one before (the first: since the run started), from the run's own /proc/stat readings."""
-  rows = results.read_rows(str(tiny_run / "metrics.csv"))
+  rows = run_folder.read_rows(str(tiny_run / "metrics.csv"))
   assert len(CPU_READINGS) == 3 and all(r is not None for r in CPU_READINGS)  # start, 2 blocks
   for b, step in enumerate((800, 1600)):
     want = runtime.steal_share(CPU_READINGS[b], CPU_READINGS[b + 1])
@@ -130,16 +114,16 @@ def test_steal_per_block(tiny_run):
 
 
 def test_record_machine_appends_and_leaves_an_unreadable_file_as_it_is(tmp_path, capsys):
-  run.record_machine(str(tmp_path), 0)
-  run.record_machine(str(tmp_path), 800)
-  here = run.this_machine()
+  run_folder.record_machine(str(tmp_path), 0)
+  run_folder.record_machine(str(tmp_path), 800)
+  here = run_folder.this_machine()
   assert {k: here[k] for k in runtime.machine_info()} == runtime.machine_info()
   assert here["backend"] == "cpu" and here["device"] == "cpu"
   assert json.loads((tmp_path / "machine.json").read_text()) == [{"from_step": 0, **here},
                                                                  {"from_step": 800, **here}]
   for text, words in (("{not json", "unreadable"), ('{"cpu": "x"}', "a dict, not a list")):
     (tmp_path / "machine.json").write_text(text)
-    run.record_machine(str(tmp_path), 1600)
+    run_folder.record_machine(str(tmp_path), 1600)
     assert (tmp_path / "machine.json").read_text() == text
     err = capsys.readouterr().err
     assert "machine.json is unreadable" in err and words in err
@@ -345,7 +329,7 @@ def test_compare_and_render_on_the_tiny_run(tiny_run, tmp_path, capsys):
   table = capsys.readouterr().out
   assert "hiro" in table and "16,16" in table
   assert "against hiro" in table and "+0.00" in table  # a run against itself: no difference
-  first = min(r["step"] for r in results.read_rows(str(tiny_run / "metrics.csv")))
+  first = min(r["step"] for r in run_folder.read_rows(str(tiny_run / "metrics.csv")))
   assert compare.main([str(tiny_run), "--out", str(tmp_path / "cmp1"), "--at-step",
                        str(first)]) == 0
   line = [l for l in capsys.readouterr().out.splitlines() if "16,16" in l][0]
@@ -707,7 +691,7 @@ def test_nonfinite_params_stop_the_run_and_keep_the_last_good_checkpoint(tmp_pat
   assert run.main(args) == 3
   err = capsys.readouterr().err
   assert "seed 0" in err and "1600" in err and "last good checkpoint is step 800" in err
-  assert sorted(os.listdir(out / "checkpoints")) == ["1"]
+  assert sorted(os.listdir(out / "checkpoints")) == ["1", "digest-1.json"]
   with open(out / "metrics.csv") as f:
     rows = list(csv.DictReader(f))
   assert {r["step"] for r in rows} == {"800", "1600"}  # the bad block's numbers are kept
@@ -749,7 +733,7 @@ def test_load_policy_acts_as_the_trainer_and_reproduces_the_final_evaluation(tin
   # episodes from the eval goals: the final evaluation's success within 3 binomial SDs
   n_ep = 10
   step, reset = jax.jit(env.step), jax.jit(env.reset_lazy)  # the trainer's own reset
-  rows = {r["goal"]: r["success"] for r in results.read_rows(str(tiny_run / "metrics.csv"))
+  rows = {r["goal"]: r["success"] for r in run_folder.read_rows(str(tiny_run / "metrics.csv"))
           if r["seed"] == 1 and r["step"] == 1600}
   for gi, name in enumerate(env.eval_goal_names):
     wins = 0
@@ -817,13 +801,13 @@ def test_workers_run_each_seed_as_its_own_run_with_the_vmapped_streams(workers_r
   theirs with the seeds renumbered; each seed follows the vmapped run's seed i (same key), so
   its evaluations match the tiny run's to float rounding, and the two seeds differ."""
   from omegaconf import OmegaConf
-  merged = results.read_rows(str(workers_run / "metrics.csv"))
+  merged = run_folder.read_rows(str(workers_run / "metrics.csv"))
   assert sorted({r["seed"] for r in merged}) == [0, 1]
-  vmapped = results.read_rows(str(tiny_run / "metrics.csv"))
+  vmapped = run_folder.read_rows(str(tiny_run / "metrics.csv"))
   for s in (0, 1):
     c = OmegaConf.load(workers_run / f"seed-{s}" / "config.yaml")
     assert (c.only_seed, c.workers, c.seeds) == (s, 1, 2)
-    own = results.read_rows(str(workers_run / f"seed-{s}" / "metrics.csv"))
+    own = run_folder.read_rows(str(workers_run / f"seed-{s}" / "metrics.csv"))
     assert {r["seed"] for r in own} == {0}
     assert [{**r, "seed": s} for r in own] == [r for r in merged if r["seed"] == s]
     ref = [r for r in vmapped if r["seed"] == s]
@@ -1009,10 +993,8 @@ def test_merge_probe_evaluates_the_high_level_merged_with_its_student(tiny_run, 
   student), over the same keys for every beta; main reads a HiRL checkpoint, names the phase,
   and refuses runs without a student and bad values."""
   import jax
-  import orbax.checkpoint as ocp
 
   from experiments import merge_probe
-  from hirl_jax import run_folder
   args = TINY + ["algo=hirl", "train.t_init=400", "train.t_student=800"]  # one phase, 400-1200
   cfg = run.compose(args)
   _, trainer, hyper, _ = run.build(cfg)
@@ -1035,9 +1017,8 @@ def test_merge_probe_evaluates_the_high_level_merged_with_its_student(tiny_run, 
   out = tmp_path / "hirl"
   out.mkdir()
   (out / "config.yaml").write_text(run._config_text(cfg))
-  with ocp.CheckpointManager(str(out / "checkpoints")) as mgr:
-    mgr.save(1, args=ocp.args.StandardSave(run_folder.to_checkpoint(state)))
-    mgr.wait_until_finished()
+  with run_folder.Checkpoints(str(out)) as checkpoints:
+    checkpoints.save(1, state)
   capsys.readouterr()
   assert merge_probe.main([str(out), "--seed", "1", "--beta", "0,0.25,1", "--repeats", "2",
                            "--key", "7"]) == 0
@@ -1082,6 +1063,27 @@ def test_endings_sorts_the_evaluation_episodes(tiny_run, capsys):
                                                            rel=1e-5)
       assert not (r["kind"] == 2).any()  # the point mass has no torso to land on
       np.testing.assert_array_equal(r["first"] > 0, r["kind"] <= 1)
+    # each segment's subgoal as the high level proposed it: the first, from the start states
+    st = jax.tree.map(lambda x: x[seed], state)
+    goals = np.repeat(np.asarray(env.eval_goals), n_ep, 0)
+    starts = jax.vmap(trainer._reset)(jax.random.split(jax.random.PRNGKey(5), len(goals)), goals)
+    first = np.asarray(trainer.subgoal(st, starts, None, False, False)[0])
+    for i, name in enumerate(env.eval_goal_names):
+      sl = slice(i * n_ep, (i + 1) * n_ep)
+      g = got[name]["subgoals"]
+      assert g.shape == (env.config.episode_length // trainer.cfg.c, n_ep, first.shape[1])
+      np.testing.assert_allclose(g[0], first[sl], atol=1e-6)
+      np.testing.assert_allclose(got[name]["proposed_at"][0], starts.data.qpos[sl, :2])
+      assert got[name]["block"].shape == (n_ep, 0)
+  lines = endings.subgoal_lines(np.array([[[3.0, 4.0]], [[0.0, 10.0]], [[6.0, 8.0]]]),
+                                np.array([[[1.0, 1.0]], [[2.0, 2.0]], [[0.0, 0.0]]]),
+                                np.array([10.0, 10.0]))
+  assert lines == ["  subgoals       |(x, y)| 10.0 (median) of limit 14.1; 17% of components at "
+                   "a limit", "  ant + subgoal  first segment (  4.0,   5.0), middle segment "
+                   "(  2.0,  12.0), last segment (  6.0,   8.0) (mean)"]
+  assert endings.block_line(np.array([[0.5, -2.0], [0.2, 0.0]]), "yz") == (
+      "  block          moved more than 1 in 1 of 2 episodes; final slide (mean) y +0.35, "
+      "z -1.00")
   # upright, on its back, on its side; rotations about x by 0, pi and pi/2
   np.testing.assert_allclose(endings.torso_up([[1, 0, 0, 0], [0, 1, 0, 0],
                                                [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]]),
@@ -1144,3 +1146,5 @@ def test_keep_every_keeps_those_checkpoints_beside_the_newest(tmp_path):
   args = [a.replace("steps=1600", "steps=2400") for a in TINY]
   assert run.main(args + ["algo=hiro", "keep_checkpoints=1", "keep_every=2", f"out={out}"]) == 0
   assert sorted(int(d) for d in os.listdir(out / "checkpoints") if d.isdigit()) == [2, 3]
+  assert sorted(f for f in os.listdir(out / "checkpoints") if not f.isdigit()) == [
+      "digest-2.json", "digest-3.json"]  # a deleted checkpoint's digests go with it

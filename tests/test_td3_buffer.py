@@ -56,41 +56,6 @@ def test_networks_shapes_and_bounds():
   q1, q2 = critic.apply(cp, jnp.ones((7, 5)), jnp.ones((7, 2)))
   assert q1.shape == q2.shape == (7,) and not np.allclose(q1, q2)
   assert [l.shape for l in jax.tree.leaves(cp["params"]["q1"])].count((300, 300)) == 1
-  fp = td3.TwinCritic(fused=True).init(key, jnp.zeros(5), jnp.zeros(2))
-  assert [l.shape for l in jax.tree.leaves(fp["params"]["q"])].count((2, 300, 300)) == 1
-
-
-@pytest.mark.parametrize("bound", [None, 10.0])
-def test_fused_twin_critic_equals_two_plain_critics(bound):
-  """The fused layout (both critics' layers stacked, one op per layer) computes the same Q1, Q2,
-  Q1 alone, and the same gradients with respect to params and inputs, as two plain MLPs with the
-  same weights, on random inputs (float32 tolerance)."""
-  k = jax.random.split(jax.random.PRNGKey(3), 4)
-  obs, act = jax.random.normal(k[0], (64, 53)), jax.random.normal(k[1], (64, 8))
-  plain = td3.TwinCritic((300, 300), bound, fused=False)
-  fused = td3.TwinCritic((300, 300), bound, fused=True)
-  pp = plain.init(k[2], obs, act)
-  # scale the weights up so that the outputs are O(1) and a wrong wiring shows
-  pp = jax.tree.map(lambda w: 3.0 * w, pp)
-  fp = td3.fuse_twin_params(pp)
-  assert jax.tree.structure(fp) == jax.tree.structure(fused.init(k[3], obs, act))
-  q_p, q_f = plain.apply(pp, obs, act), fused.apply(fp, obs, act)
-  for a, b in zip(q_p, q_f):
-    np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-5)
-  assert not np.allclose(q_f[0], q_f[1])
-  np.testing.assert_allclose(td3.twin_q1(fused, fp, obs, act), q_p[0], rtol=1e-5, atol=1e-5)
-  np.testing.assert_allclose(td3.twin_q1(plain, pp, obs, act), q_p[0], rtol=1e-5, atol=1e-5)
-
-  def loss(net, p, o, a):
-    q1, q2 = net.apply(p, o, a)
-    return jnp.mean(jnp.square(q1 - 1.0) + 0.5 * q2 ** 3) + jnp.mean(td3.twin_q1(net, p, o, a))
-
-  g_p = jax.grad(lambda p, o, a: loss(plain, p, o, a), argnums=(0, 1, 2))(pp, obs, act)
-  g_f = jax.grad(lambda p, o, a: loss(fused, p, o, a), argnums=(0, 1, 2))(fp, obs, act)
-  # f32 sums of different lengths and order: compare to 1e-5 of each gradient's largest entry
-  for a, b in zip(jax.tree.leaves(td3.fuse_twin_params(g_p[0])) + list(g_p[1:]),
-                  jax.tree.leaves(g_f[0]) + list(g_f[1:])):
-    np.testing.assert_allclose(a, b, rtol=0, atol=1e-5 * float(np.abs(a).max()))
 
 
 def _buf(capacity):

@@ -55,7 +55,6 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
                         # s_{t+c} - s_t (SPEC: 8); fewer are cheaper (docs/schedules.md)
   correction_fraction: 1.0  # the share of each high-level batch the correction relabels (SPEC:
                             # 1.0); the rest keep their stored goals (docs/schedules.md)
-  fused_critics: false  # twin critics as one stacked network: same maths (benchmarks/critic_layout.py)
   shared_first_layer: true  # the correction's first layer from per-step and per-candidate parts:
                            # same maths up to rounding (benchmarks/update_parts.py)
   # HiRL (docs/hirl-defaults.md)

@@ -53,6 +53,12 @@ def own_fields(algo: Algorithm) -> set[str]:
   return {f.name for f in dataclasses.fields(algo)} - {"name"}
 
 
+def shared_fields() -> set[str]:
+  """TrainConfig's fields, which every algorithm takes, without `algo`."""
+  from hirl_jax.train import TrainConfig
+  return {f.name for f in dataclasses.fields(TrainConfig)} - {"algo"}
+
+
 def setting_default(name: str, key: str):
   """The default of setting `key` for algorithm `name`: its own field's, else TrainConfig's, else
   that of the registered algorithm that has it (KeyError if none has it)."""
@@ -66,10 +72,8 @@ def setting_default(name: str, key: str):
 def setting_names(name: str) -> list[str]:
   """The settings algorithm `name` takes: its own fields (but those its name fixes) and
   TrainConfig's."""
-  from hirl_jax.train import TrainConfig
   algo = get_algo(name)
-  return sorted((own_fields(algo) - set(algo.variant_fields))
-                | ({f.name for f in dataclasses.fields(TrainConfig)} - {"algo"}))
+  return sorted((own_fields(algo) - set(algo.variant_fields)) | shared_fields())
 
 
 def train_config(name: str, **fields):
@@ -79,7 +83,7 @@ def train_config(name: str, **fields):
   registered variants apart (relabel: hiro or hiro_norelabel) is fixed by the name."""
   from hirl_jax.train import TrainConfig
   algo = get_algo(name)
-  shared = {f.name for f in dataclasses.fields(TrainConfig)} - {"algo"}
+  shared = shared_fields()
   mine, others = own_fields(algo), set().union(*(own_fields(a) for a in REGISTRY.values()))
   unknown = sorted(set(fields) - mine - shared - others)
   if unknown:

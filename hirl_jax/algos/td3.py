@@ -19,7 +19,7 @@ class TD3(Algorithm):
   def networks(self, tr):
     env, cfg = tr.env, tr.cfg
     nets = TD3Nets(env.observation_size + env.goal_size, env.action_size, tr.action_low,
-                   tr.action_high, cfg.hidden_lo, cfg.critic_loss, fused_critic=cfg.fused_critics)
+                   tr.action_high, cfg.hidden_lo, cfg.critic_loss)
     return nets, None
 
   def buffer_rows(self, tr):

@@ -61,10 +61,9 @@ class TwoLevel(Algorithm):
     env, cfg, g = tr.env, tr.cfg, len(tr.dims)
     lim = np.asarray(tr.limits)
     lo = TD3Nets(env.observation_size + g, env.action_size, tr.action_low, tr.action_high,
-                 cfg.hidden_lo, cfg.critic_loss, fused_critic=cfg.fused_critics,
-                 **self.net_options(tr, "lo"))
+                 cfg.hidden_lo, cfg.critic_loss, **self.net_options(tr, "lo"))
     hi = TD3Nets(env.observation_size + env.goal_size, g, tuple(-lim), tuple(lim), cfg.hidden_hi,
-                 cfg.critic_loss, fused_critic=cfg.fused_critics, **self.net_options(tr, "hi"))
+                 cfg.critic_loss, **self.net_options(tr, "hi"))
     return lo, hi
 
   def init_high(self, tr, key, hyper):
