@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import os
 import sys
+import textwrap
 import time
 
 
@@ -71,6 +72,48 @@ def use_compilation_cache() -> None:
       "JAX_COMPILATION_CACHE_DIR", os.path.join(root, ".jax_cache")))
   if "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS" not in os.environ:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+
+def usage() -> str:
+  """`--help`: the command line, the config groups with their choices (the default first),
+  and config.yaml's top-level keys with their defaults and the first line of their comments."""
+  import re
+  with open(os.path.join(CONFIG_DIR, "config.yaml")) as f:
+    text = f.read()
+  defaults = dict(re.findall(r"^  - (\w+): (\w+)$", text, re.M))
+  lines = ["usage: python experiments/run.py [key=value ...]   (or python -m experiments.run)",
+           "", "Trains, evaluates every eval_every env steps and writes a run folder (README,",
+           "Training). Overrides are Hydra's key=value.", "", "config groups:"]
+  for group in GROUPS:
+    names = sorted(f[:-5] for f in os.listdir(os.path.join(CONFIG_DIR, group))
+                   if f.endswith(".yaml"))
+    default = defaults.get(group)
+    lines += textwrap.wrap(f"{default} (default); " + ", ".join(n for n in names if n != default),
+                           98, initial_indent=f"  {group + '=':10s} ", subsequent_indent=" " * 13)
+  lines += ["", "common keys (default, what it does):"]
+  for key, value, comment in _top_level_keys(text):
+    lines += textwrap.wrap(comment, 98, initial_indent=f"  {key + '=' + value:22s} ",
+                           subsequent_indent=" " * 25)
+  lines += ["", "train.KEY=... and hyper.lo|hi.KEY=...: the algorithm's settings, listed with "
+            "their defaults", "in experiments/configs/config.yaml (the whole config, with "
+            "comments)."]
+  return "\n".join(lines)
+
+
+def _top_level_keys(text: str) -> list[tuple[str, str, str]]:
+  """(key, default, its whole comment) for each commented top-level key of a config's text."""
+  import re
+  keys = []
+  for line in text.splitlines():
+    top = re.match(r"^(\w+): ([^#]*?)\s*#\s*(.*)$", line)
+    more = re.match(r"^\s+#\s*(.*)$", line)
+    if top:
+      keys.append(list(top.groups()))
+    elif more and keys and keys[-1] is not None:
+      keys[-1][2] += " " + more.group(1)
+    elif not line.startswith(" "):
+      keys.append(None)  # an uncommented key or a section: its comment lines are not ours
+  return [tuple(k) for k in keys if k is not None]
 
 
 class UsageError(Exception):
@@ -642,6 +685,9 @@ def main(argv: list[str]) -> int:
   verifies), 3 non-finite numbers, 4 a write that failed (a full disk)."""
   t_start = time.perf_counter()  # the `seconds` column counts from here: compile included
   cpu_before = cpu_times()  # and the first block's `steal` share
+  if {"-h", "--help"} & set(argv):
+    print(usage())
+    return 0
   try:
     cfg = compose(argv)
     apply_tune_malloc(cfg)

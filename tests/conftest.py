@@ -23,7 +23,8 @@ GROUPS = {"tests/test_envs.py": "mjx-ants", "tests/test_faithful.py": "mjx-ants"
 # session 33, with brax's SAC on Ant Maze taken out; test_envs.py and test_faithful.py count as
 # one unit, their group); a file not listed goes first, as its cost is unknown.
 BY_COST = ["test_envs.py", "test_faithful.py", "test_run.py", "test_point_layouts.py",
-           "test_brax_train.py", "test_train.py", "test_hac.py", "test_golden.py", "test_hirl.py",
+           "test_brax_train.py", "test_train.py", "test_hac.py", "test_golden.py", "test_faults.py",
+           "test_hirl.py",
            "test_schedules.py", "test_physics_parts.py", "test_update_counts.py", "test_brax.py",
            "test_td3_buffer.py", "test_hiro.py", "test_readme.py", "test_pool.py",
            "test_runtime.py", "test_merge_dips.py", "test_profile.py", "test_train_throughput.py",

@@ -1148,3 +1148,22 @@ def test_keep_every_keeps_those_checkpoints_beside_the_newest(tmp_path):
   assert sorted(int(d) for d in os.listdir(out / "checkpoints") if d.isdigit()) == [2, 3]
   assert sorted(f for f in os.listdir(out / "checkpoints") if not f.isdigit()) == [
       "digest-2.json", "digest-3.json"]  # a deleted checkpoint's digests go with it
+
+
+@pytest.mark.parametrize("flag", ["--help", "-h"])
+def test_help_lists_the_groups_their_choices_and_the_common_keys(flag, capsys):
+  """`run.py --help` exits 0 with the usage, each config group's choices as its folder holds
+  them (the default first), and config.yaml's top-level keys with their defaults and comments."""
+  assert run.main([flag]) == 0
+  text = capsys.readouterr().out
+  assert text.startswith("usage: python experiments/run.py [key=value ...]")
+  flat = " ".join(text.split())
+  for group, default in (("env", "pointmaze"), ("algo", "hiro"), ("schedule", "paper")):
+    names = sorted(f[:-5] for f in os.listdir(os.path.join(run.CONFIG_DIR, group))
+                   if f.endswith(".yaml"))
+    choices = ", ".join(n for n in names if n != default)
+    assert f"{group}= {default} (default); {choices}" in flat, group
+  assert "seeds=1 seeds run vmapped in one program" in flat
+  assert ("keep_every=null also keep every checkpoint whose index is a multiple of this "
+          "(orbax's keep_period)") in flat
+  assert "resume=false continue the run in `out` from its last checkpoint" in flat

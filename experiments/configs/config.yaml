@@ -18,6 +18,7 @@ workers: 1  # processes the seeds run in. 1: every seed vmapped in this one prog
             # process per seed, N at a time, each pinned to its own CPU core with XLA's
             # single-threaded Eigen, results merged into `out` as seeds finish (on a CPU with N
             # cores, faster than the vmap: benchmarks/seed_processes.py). Seed i's stream is the same
+            # either way (only_seed)
 only_seed: null  # i: run seed i of the `seeds` alone, with its stream from the whole run
                  # (what each of the workers' processes runs)
 steps: 1000000  # env steps per seed (rounded up to whole eval blocks)
