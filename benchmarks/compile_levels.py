@@ -6,7 +6,7 @@
 The CI-sized learning tests compile a whole `train` program once and run it once: their cost is
 compile plus run. XLA's defaults (LLVM at -O3 here) make the fastest code and the slowest
 compile; `hirl_jax.train.QUICK_COMPILE` (level 0, no fusion emitters) halves the running (docs/
-ci-profile.md, session 8). This prints, for each level, the seconds to compile and to run the
+ci-profile.md). This prints, for each level, the seconds to compile and to run the
 runner's program (`run.compose` of `--set`, `--seeds` seeds vmapped from split(PRNGKey(0)), as
 tests/test_hac.py and tests/test_point_layouts.py do), their sum, the sum's ratio to the first
 level's measured in the same process, and the success at `--goal` (seeds x evaluations), since

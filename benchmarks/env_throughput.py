@@ -6,7 +6,7 @@ One env step is one control step (`frame_skip` physics steps). MuJoCo C runs the
 (same XML, same integrator and solver settings) on one core, then one process per core.
 "brax" steps the same env through `envs.brax_wrap(envs.to_brax(env))`, what brax's trainers
 step (the adapter, brax's EpisodeWrapper and the fresh auto-reset); brax/mjx is its ratio to
-stepping the env directly (issue 16's target: >= 0.95).
+stepping the env directly (the target: >= 0.95).
 """
 
 from __future__ import annotations

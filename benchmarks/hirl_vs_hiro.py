@@ -1,4 +1,4 @@
-"""Learning comparison: HiRL against HIRO on the same task, budget and seeds (issue 4).
+"""Learning comparison: HiRL against HIRO on the same task, budget and seeds.
 
     python benchmarks/hirl_vs_hiro.py [env=pointmaze] [seeds=4] [steps=60000] [other overrides]
 

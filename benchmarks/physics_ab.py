@@ -7,7 +7,7 @@ Each case is `envs.make(task, **overrides)` stepped by random actions (`env_thro
 rollout: `steps` control steps of `batch` envs in one lax.scan), compiled once; the rounds
 alternate between the cases, so the machine's drift falls on all of them alike. Prints each
 case's median env steps/s per batch and the median of the default's per-round rate over its. The
-default variant is Maze's physics before session 37 (MJX's own solver, 3 Newton steps, and MJX's
+default variant is Maze's physics of `env_defaults=2` (MJX's own solver, 3 Newton steps, and MJX's
 convex collision), the peer its `newton_exact` / `closed_form` default is measured against.
 """
 
@@ -48,7 +48,7 @@ def main(argv=None) -> dict:
   p.add_argument("--steps", type=int, default=200)
   p.add_argument("--rounds", type=int, default=5)
   p.add_argument("--variant", action="append",
-                 help="envs.make overrides, ';'-separated (default: Maze's pre-session-37 solver)")
+                 help="envs.make overrides, ';'-separated (default: Maze's env_defaults=2 solver)")
   a = p.parse_args(argv)
   variants = a.variant or ["solver='mjx';collision='mjx';iterations=3"]
   cases = {"(default)": {}, **{v: parse_variant(v) for v in variants}}

@@ -1,5 +1,5 @@
 """One seed, vmapped or not: training iterations under `jax.vmap` over a seed axis of 1 (what the
-runner ran before session 10) against `hirl_jax.train.vmap_seeds`, which runs a single seed
+runner used to run) against `hirl_jax.train.vmap_seeds`, which runs a single seed
 unbatched, timed alternately in one process.
 
     python benchmarks/seed_vmap.py [--env antmaze] [--algo hiro] [--rounds 7] [--iters 10]

@@ -10,7 +10,7 @@ What the adapter changes, and why:
 - actions are in [-1, 1] (brax's policies end in tanh) and are scaled to the task's control
   range.
 - `done` is always 0: the tasks have no terminal states, and the episode's time limit
-  (SPEC §1.4) is brax's `EpisodeWrapper`'s, which marks it as `truncation`, so SAC and PPO
+  (docs/tasks.md §1.4) is brax's `EpisodeWrapper`'s, which marks it as `truncation`, so SAC and PPO
   bootstrap through it. The task's own step counter (in obs) and goal live in `info`.
 - `pipeline_state` is the `mjx.Data`.
 

@@ -46,7 +46,7 @@ MJX_PHYSICS = Physics(
 # the reference, but a trained ant flips onto its back two to three times as often as under the
 # reference's RK4 (the same policies and starts in MuJoCo C: 566 of 1,500 episodes against RK4's
 # 312, five 1.5M checkpoints); at 0.01 s it flips as rarely as under RK4 (264) at half RK4's cost.
-# Since session 37 its contacts are solved to convergence by envs/solver.py (Newton steps until
+# Since env_defaults=3 its contacts are solved to convergence by envs/solver.py (Newton steps until
 # exact, 16 at most, as on Push and Fall; MJX's solver stopped after 3), and its torso and ankles
 # meet the walls through envs/collision.py's closed-form sphere- and capsule-box contacts: `fast`'s
 # training 1.25x faster on two cores (benchmarks/config_ab.py), its physics alone 1.5x on one
@@ -65,7 +65,7 @@ MJX_ANT_PHYSICS = dataclasses.replace(
 MJX_BLOCK_PHYSICS = dataclasses.replace(
     MJX_PHYSICS, timestep=0.1 / 7, solref_timeconst=0.04, iterations=16, ls_iterations=4,
     max_contact_points=12, solver="newton_exact", collision="closed_form", eulerdamp=False)
-# SPEC §1.1 as HIRO builds it: RK4 at 0.02 s, one box per cell, every ant geom colliding.
+# docs/tasks.md §1.1 as HIRO builds it: RK4 at 0.02 s, one box per cell, every ant geom colliding.
 REFERENCE_PHYSICS = Physics()
 
 
@@ -74,14 +74,14 @@ class EnvConfig:
   """Everything `envs.make` can override. Physics fields are given flat (e.g. integrator="RK4")."""
 
   physics: Physics | None = None  # None: the task's MJX default (`default_physics`)
-  control_dt: float = 0.1  # seconds per control step: 5 physics steps at SPEC's 0.02 s
+  control_dt: float = 0.1  # seconds per control step: 5 physics steps at the reference's 0.02 s
   episode_length: int = 500
   success_radius: float = 5.0
-  multi_goal: bool = False  # SPEC §1.4 "multi" training goals for antpush / antfall
+  multi_goal: bool = False  # docs/tasks.md §1.4 "multi" training goals for antpush / antfall
   mode: str = "train"  # "train": training goals; "eval": one of the task's eval goals per reset
   reset_qpos_noise: float = 0.1  # qpos += U(-a, a) on the robot's joints
   reset_qvel_noise: float = 0.1  # qvel += a N(0, 1) on the robot's dofs
-  # "dense": SPEC §1.4's -||pos - goal||. "sparse" (not in SPEC; docs/deviations.md): -1 per
+  # "dense": docs/tasks.md §1.4's -||pos - goal||. "sparse" (not in the reference; docs/deviations.md): -1 per
   # step until within success_radius, then 0, a check task where only exploration finds the goal.
   reward: str = "dense"
 
@@ -217,7 +217,7 @@ class MazeEnv:
     success = dist < self.config.success_radius
     info = {**state.info, "distance": dist, "success": success, "step": step}
     reward = -dist if self.config.reward == "dense" else success.astype(dist.dtype) - 1.0
-    # The time limit ends the episode but is not a terminal state (SPEC §1.4): `done` marks it.
+    # The time limit ends the episode but is not a terminal state (docs/tasks.md §1.4): `done` marks it.
     return state.replace(data=data, obs=self._obs(data, step), reward=reward,
                          done=step >= self.config.episode_length, info=info)
 
@@ -229,7 +229,7 @@ class MazeEnv:
       return mjx.step(self.mjx_model, data)
 
   def _obs(self, data: mjx.Data, step: jax.Array) -> jax.Array:
-    # SPEC §1.2: qpos[0:15], qvel[0:14], step x 0.001; the block's pose is not observed.
+    # docs/tasks.md §1.2: qpos[0:15], qvel[0:14], step x 0.001; the block's pose is not observed.
     return jnp.concatenate([data.qpos[: self._robot_nq], data.qvel[: self._robot_nv],
                             (0.001 * step)[None].astype(data.qpos.dtype)])
 
@@ -256,7 +256,7 @@ def default_physics(task: Task) -> Physics:
 
 def make_config(task: Task, **overrides) -> EnvConfig:
   """EnvConfig from flat overrides; physics fields may be given by name (integrator="RK4"), on
-  top of `physics`: a `Physics`, "default" (the task's MJX default) or "reference" (SPEC's
+  top of `physics`: a `Physics`, "default" (the task's MJX default) or "reference" (the reference's
   physics, `REFERENCE_PHYSICS`; with backend="mujoco_c" it trains at MuJoCo C's speed)."""
   env_keys = [k for k in _field_names(EnvConfig) if k != "physics"]
   phys_keys = _field_names(Physics)

@@ -13,7 +13,7 @@ import math
 
 from envs.tasks import BLOCK, CELL, CHASM, WALL, WALL_HEIGHT, Task
 
-# HIRO's ant (SPEC §1.1): leg direction in the torso frame, ankle axis, ankle range in degrees.
+# HIRO's ant (docs/tasks.md §1.1): leg direction in the torso frame, ankle axis, ankle range in degrees.
 _LEGS = (
     ("front_left", (1, 1), (-1, 1, 0), (30, 70)),
     ("front_right", (-1, 1), (1, 1, 0), (-70, -30)),
@@ -28,10 +28,10 @@ ANT_GEOMS = ("torso_geom",) + tuple(
 
 @dataclasses.dataclass(frozen=True)
 class Physics:
-  """Physics options of a built model. Defaults are SPEC's reference physics."""
+  """Physics options of a built model. Defaults are the reference physics."""
 
   timestep: float = 0.02
-  integrator: str = "RK4"  # "RK4" (SPEC) or "Euler" (MuJoCo's semi-implicit Euler)
+  integrator: str = "RK4"  # "RK4" (the reference) or "Euler" (MuJoCo's semi-implicit Euler)
   iterations: int = 100
   ls_iterations: int = 50
   # "mjx": MuJoCo's (MJX's) Newton solver. "newton_exact": envs/solver.py, the same Newton steps
@@ -54,7 +54,7 @@ class Physics:
   wall_geoms: str = "torso_ankles"
   max_contact_points: int = -1  # MJX: keep only the N deepest contacts (-1: all)
   # solref time constant of contacts and joint limits. MuJoCo raises it to 2 x timestep, so at
-  # SPEC's 0.02 s the 0.02 acts as 0.04: with a smaller timestep, 0.04 keeps the same contacts.
+  # the reference's 0.02 s the 0.02 acts as 0.04: with a smaller timestep, 0.04 keeps the same contacts.
   solref_timeconst: float = 0.02
   eulerdamp: bool = True  # Euler: joint damping implicit (MuJoCo's default) or explicit
   # Which simulator steps the model inside the jitted program: "mjx" (the default), or

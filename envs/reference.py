@@ -1,4 +1,4 @@
-"""MuJoCo C rollouts of SPEC's reference physics, to check the MJX models against.
+"""MuJoCo C rollouts of the reference physics, to check the MJX models against.
 
 Starts and actions come from the caller, so both simulators see exactly the same inputs.
 """

@@ -1,4 +1,4 @@
-"""The tasks as data: a grid, goals and a reward rule (SPEC.md §1.3-1.4).
+"""The tasks as data: a grid, goals and a reward rule (docs/tasks.md §1.3-1.4).
 
 One maze builder (`envs.maze`) turns any of these into a MuJoCo model; nothing here knows physics.
 """
@@ -38,7 +38,7 @@ class Task:
     return cell
 
   def cell_center(self, i: int, j: int) -> tuple[float, float]:
-    """Centre of cell (row i, column j): (8 j - x_r, 8 i - y_r), SPEC §1.3."""
+    """Centre of cell (row i, column j): (8 j - x_r, 8 i - y_r), docs/tasks.md §1.3."""
     ri, rj = self.start_cell
     return (CELL * (j - rj), CELL * (i - ri))
 
@@ -63,7 +63,7 @@ U_MAZE = _grid("1 1 1 1 1 / 1 r 0 0 1 / 1 1 1 0 1 / 1 0 0 0 1 / 1 1 1 1 1")
 PUSH = _grid("1 1 1 1 1 / 1 0 r 1 1 / 1 0 B 0 1 / 1 1 0 1 1 / 1 1 1 1 1")
 FALL = _grid("1 1 1 1 / 1 r 0 1 / 1 0 B 1 / 1 -1 -1 1 / 1 0 0 1 / 1 1 1 1")
 
-# Point-mass layouts that need a hierarchy (issue 15), with the ant's cells of 8. In both, the
+# Point-mass layouts that need a hierarchy, with the ant's cells of 8. In both, the
 # dense reward -||xy - goal|| leads the point into a wall for the last goal: SWITCHBACK's
 # (0, -16) lies 16 behind the start's wall, 80 along the corridor; ZIGZAG's (24, 32) takes four
 # turns, and its (0, 16) lies behind the wall below the start.
@@ -106,7 +106,7 @@ TASKS: dict[str, Task] = {
         eval_goals=(("24,0", (24.0, 0.0)), ("0,16", (0.0, 16.0)), ("24,32", (24.0, 32.0)))),
 }
 
-# SPEC §1.4 "multi" goal variants (config `multi_goal=true`).
+# docs/tasks.md §1.4 "multi" goal variants (config `multi_goal=true`).
 MULTI_GOALS: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
     "antpush": ((-16.0, -4.0), (16.0, 20.0)),
     "antfall": ((-4.0, -4.0, 0.0), (12.0, 28.0, 5.0)),

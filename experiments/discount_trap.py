@@ -1,5 +1,5 @@
 """Which eval goals the dense reward -||xy - goal|| makes an *optimal* discounted agent give up
-on: a planning check of the point layouts (issue 15), no learning involved.
+on: a planning check of the point layouts, no learning involved.
 
     python experiments/discount_trap.py [--tasks pointmaze,pointswitchback,pointhairpin,pointzigzag]
         [--gamma 0.99] [--c 10] [--steps 200] [--h 0.25]
@@ -119,8 +119,8 @@ def start_costs(task: Task, goal, gamma_step: float, h: float = 0.25,
 def main():
   p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   p.add_argument("--tasks", default="pointmaze,pointswitchback,pointhairpin,pointzigzag")
-  p.add_argument("--gamma", type=float, default=0.99, help="per decision (SPEC: 0.99)")
-  p.add_argument("--c", type=int, default=10, help="control steps per subgoal (SPEC: 10)")
+  p.add_argument("--gamma", type=float, default=0.99, help="per decision (reference: 0.99)")
+  p.add_argument("--c", type=int, default=10, help="control steps per subgoal (reference: 10)")
   p.add_argument("--steps", type=int, default=200, help="episode length")
   p.add_argument("--h", type=float, default=0.25, help="grid spacing")
   p.add_argument("--speed", type=float, default=1.0, help="units per control step")

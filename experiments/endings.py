@@ -6,9 +6,9 @@ and left, and which ended with the ant on its back.
 
 Loads checkpoint K of a run folder (run.py's index: evaluation blocks; default the last) and
 runs the run's own evaluation (`Trainer.eval_rollout`: noise-free episodes per eval goal, the
-high level choosing every subgoal) with --episodes per goal (default 50, SPEC's count), under
+high level choosing every subgoal) with --episodes per goal (default 50, the reference's count), under
 PRNGKey(--key). `--physics reference` runs the same episodes (the same starts, the same
-policy, one control step at a time through `Trainer.policy_step`) in MuJoCo C with SPEC's
+policy, one control step at a time through `Trainer.policy_step`) in MuJoCo C with the reference's
 reference physics (envs/reference.py: HIRO's layout, RK4 at 0.02 s, every geom colliding), and
 `--physics c` in MuJoCo C with the run's own model (its MJX physics settings), so a policy
 trained on the MJX model can be read under the physics it stands for; `--integrator` swaps the
@@ -25,7 +25,7 @@ before (`with_timestep`). Each episode is one of:
 Prints, per eval goal, the count of each with its median final distance and mean final (x, y),
 and the median step at which successful episodes first got within the radius; --xy also lists
 the failed episodes' final (x, y). A flipped ant cannot right itself and no episode ends
-early (SPEC §1), so an episode whose ant flips is lost from there on.
+early (docs/tasks.md §1), so an episode whose ant flips is lost from there on.
 """
 
 import argparse
@@ -59,7 +59,7 @@ PHYSICS = ("run", "reference", "c")
 
 
 def c_obs(env, data, t: int) -> np.ndarray:
-  """The env's observation (SPEC §1.2, `MazeEnv._obs`) from MuJoCo C data after t steps."""
+  """The env's observation (docs/tasks.md §1.2, `MazeEnv._obs`) from MuJoCo C data after t steps."""
   return np.concatenate([data.qpos[: env._robot_nq], data.qvel[: env._robot_nv],
                          [0.001 * t]]).astype(np.float32)
 
@@ -257,7 +257,7 @@ def main(argv):
   p.add_argument("--key", type=int, default=0)
   p.add_argument("--xy", action="store_true", help="list the failed episodes' final (x, y)")
   p.add_argument("--physics", default="run", choices=PHYSICS,
-                 help="run: the run's MJX env; reference: MuJoCo C, SPEC's physics; c: MuJoCo C, "
+                 help="run: the run's MJX env; reference: MuJoCo C, the reference's physics; c: MuJoCo C, "
                       "the run's model")
   p.add_argument("--integrator", default=None, help="Euler or RK4: the C model's integrator "
                  "(default: the model's own)")

@@ -7,7 +7,7 @@ subgoal π_h(s, goal), its twin critics' Q1, Q2 of that subgoal, and the lowest 
 an N x N grid of subgoals spanning the goal box on the subgoal's first two dimensions (the others
 at π_h's values). Made to look at HAC's bounded critics (−bound σ(f), in [−bound, 0]): a critic
 whose every value sits at 0, the bound's optimistic end, has a saturated sigmoid and no gradient
-left (docs/results/point/README.md, session 15), but it reads any hierarchical run's checkpoint.
+left (docs/results/point/README.md), but it reads any hierarchical run's checkpoint.
 """
 
 import argparse

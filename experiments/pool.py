@@ -2,7 +2,7 @@
 
     python experiments/pool.py RUN1 RUN2 ... --out DIR [--at-step N] [--allow KEY ...]
 
-A powered comparison needs more seeds than one session's run can hold (issue 15): run the same
+A powered comparison needs more seeds than one run can hold in a working day: run the same
 experiment again with another root seed (`seed=8 seeds=4` beside `seed=0 seeds=8`) and pool the
 two. Every config value but the seeds and the runner's own settings (out, compile, logger,
 checkpoints) must match, and so must the evaluation steps; the root seeds must differ, as two runs

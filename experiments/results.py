@@ -167,7 +167,7 @@ def seeds_for_power(draw_a, draw_b, power: float = 0.8, alpha: float = 0.05,
   return hi
 
 
-FIRST_SUCCESS_THRESHOLD = 0.8  # issue 13: "time to success" is the first evaluation at >= 0.8
+FIRST_SUCCESS_THRESHOLD = 0.8  # "time to success" is the first evaluation at >= 0.8
 
 
 def first_success(rows, goal_names, seeds, threshold: float = FIRST_SUCCESS_THRESHOLD) -> dict:

@@ -4,7 +4,7 @@
     python experiments/run.py env=antmaze seeds=10 train.num_envs=4 hyper.lo.critic_lr=3e-4
 
 Overrides are Hydra's key=value: `env=`, `algo=` and `schedule=` pick
-experiments/configs/{env,algo,schedule}/*.yaml (schedule=paper, the default, is SPEC's; fast is
+experiments/configs/{env,algo,schedule}/*.yaml (schedule=paper, the default, is the reference's; fast is
 the CPU schedule of docs/schedules.md),
 any other key is a path in experiments/configs/config.yaml. The run goes block by block (one
 block = `eval_every` env steps per seed, then an evaluation) through one compiled program, and
@@ -705,7 +705,8 @@ def main(argv: list[str]) -> int:
       return main_brax(cfg, blocks, out, t_start)
     if cfg.workers > 1:
       return main_workers(cfg, argv, out, blocks, list(env.eval_goal_names))
-    return main_one(cfg, env, trainer, hyper, blocks, out, t_start, cpu_before)
+    return main_one(cfg, env, trainer, hyper, blocks, out, t_start, cpu_before,
+                    cost_hints(cfg, argv))
   except DamagedCheckpoint as e:
     print(f"run.py: {e}", file=sys.stderr)
     return 2
@@ -720,7 +721,35 @@ def main(argv: list[str]) -> int:
     held.close()
 
 
-def main_one(cfg, env, trainer, hyper, blocks, out, t_start, cpu_before) -> int:
+# What cuts a CPU run's wall-clock, measured (estimate_line names those the run does not use)
+FAST_HINT = ("schedule=fast: 2.7x the paper schedule's env steps/s (HIRO, Ant Maze, 1 seed, "
+             "benchmarks/train_throughput.py) and fewer steps to success (docs/schedules.md)")
+WORKERS_HINT = ("workers={n}: a process per core, 1.4x the env steps/s of 2 seeds vmapped on 2 "
+                "cores (Ant Maze, schedule=fast, benchmarks/seed_processes.py)")
+
+
+def cost_hints(cfg, argv: list[str]) -> list[str]:
+  """The options of FAST_HINT and WORKERS_HINT that this run does not use."""
+  hints = [] if "schedule=fast" in argv else [FAST_HINT]
+  cores = len(os.sched_getaffinity(0))
+  if seeds_here(cfg) > 1 and cfg.workers == 1 and cores > 1:
+    hints.append(WORKERS_HINT.format(n=min(cores, seeds_here(cfg))))
+  return hints
+
+
+def estimate_line(elapsed_s: float, block_s: float, blocks_left: int, blocks: int,
+                  hints: list[str]) -> str:
+  """The whole run's estimated wall-clock: the time so far (compiling included) plus the blocks
+  left at the time the last one took, with the options that would cut it."""
+  total = elapsed_s + blocks_left * block_s
+  hours = f"{total / 3600:.1f} h" if total >= 3600 else f"{total / 60:.1f} min"
+  line = (f"run.py: estimated wall-clock for the whole run: {hours} ({elapsed_s / 60:.1f} min so "
+          f"far, {blocks_left} of {blocks} blocks left at {block_s:.0f} s each)")
+  return line + "".join(f"; to cut it, {h}" if i == 0 else f"; {h}"
+                        for i, h in enumerate(hints))
+
+
+def main_one(cfg, env, trainer, hyper, blocks, out, t_start, cpu_before, hints=()) -> int:
   """workers=1: this process trains its seeds, vmapped, block by block."""
   use_compilation_cache()
   import jax
@@ -761,8 +790,10 @@ def main_one(cfg, env, trainer, hyper, blocks, out, t_start, cpu_before) -> int:
              desc=f"{cfg.env}/{cfg.algo}", dynamic_ncols=True)
   t_loop, steps_start = time.perf_counter(), start * cfg.eval_every
   plots = _Plots()
+  on_cpu = jax.default_backend() == "cpu"
   try:
     for b in range(start, blocks):
+      t_block = time.perf_counter()
       state, m = block(state, np.int32(b))
       m = jax.device_get(m)
       step = int(m["steps"][0])
@@ -781,6 +812,10 @@ def main_one(cfg, env, trainer, hyper, blocks, out, t_start, cpu_before) -> int:
         return 3
       if (b + 1) % cfg.checkpoint_every == 0 or b + 1 == blocks:
         checkpoints.save(b + 1, state)
+      if b == start + 1 and b + 1 < blocks:  # the first block timed without compiling
+        now = time.perf_counter()
+        tqdm.write(estimate_line(now - t_start + seconds_before, now - t_block, blocks - b - 1,
+                                 blocks, list(hints) if on_cpu else []))
       bar.update(cfg.eval_every)
       rate = (step - steps_start) * seeds / (time.perf_counter() - t_loop)
       bar.set_postfix({"env steps/s": f"{rate:.0f}", **{

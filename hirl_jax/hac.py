@@ -1,4 +1,4 @@
-"""Two-level HAC (Levy et al., 2019; SPEC §4) as pure functions on the trainer's buffers.
+"""Two-level HAC (Levy et al., 2019; docs/tasks.md §4) as pure functions on the trainer's buffers.
 
 Subgoals are states to reach. The trainer expresses them relative to the state they were set
 in and moves them with HIRO's goal transition, which keeps the absolute target fixed, so

@@ -1,4 +1,4 @@
-"""HiRL's additions to HIRO (SPEC §3) as pure functions, named by the paper's equation numbers.
+"""HiRL's additions to HIRO (docs/tasks.md §3) as pure functions, named by the paper's equation numbers.
 
 A *student* high level (actor pi_s, critic Q_s) is created fresh at the start of every phase,
 trained on relabeled high-level data with its own TD loss plus distillation from the current

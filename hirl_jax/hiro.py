@@ -1,4 +1,4 @@
-"""HIRO's hierarchy as pure functions (SPEC §2): relative subgoals, the goal transition, the
+"""HIRO's hierarchy as pure functions (docs/tasks.md §2): relative subgoals, the goal transition, the
 intrinsic reward, the low level's input and the off-policy goal correction.
 
 A goal lives on `dims` of the low-level state: qpos[0:15] by default, or x, y (x, y, z on Fall).
@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-# SPEC §2: limits of the 15-D goal space (position, orientation, joint angles).
+# docs/tasks.md §2: limits of the 15-D goal space (position, orientation, joint angles).
 GOAL_LIMITS_15D = np.array([10, 10, 0.5, 1, 1, 1, 1, 0.5, 0.3, 0.5, 0.3, 0.5, 0.3, 0.5, 0.3],
                            np.float32)
 
@@ -121,12 +121,12 @@ def correction_scores(candidates: jax.Array, states: jax.Array, actions: jax.Arr
 def off_policy_correction(key: jax.Array, g_orig: jax.Array, states: jax.Array,
                           actions: jax.Array, low_policy, dims, limits,
                           n_random: int = 8) -> jax.Array:
-  """Relabels a batch of high-level actions (SPEC §2): the candidate goal that best explains the
+  """Relabels a batch of high-level actions (docs/tasks.md §2): the candidate goal that best explains the
   stored low-level actions under the current low-level policy (a callable on low-level inputs,
   or a `FirstLayerSplit`: see `correction_scores`).
 
   states: (B, c + 1, obs) = s_t..s_{t+c}; actions: (B, c, A); g_orig: (B, G) -> (B, G).
-  n_random: the random candidates besides g_orig and s_{t+c} - s_t (SPEC: 8).
+  n_random: the random candidates besides g_orig and s_{t+c} - s_t (reference: 8).
   """
   cands = correction_candidates(key, g_orig, states[:, 0], states[:, -1], dims, limits, n_random)
   scores = correction_scores(cands, states[:, :-1], actions, low_policy, dims)

@@ -20,7 +20,7 @@ from hirl_jax import hiro, td3
 
 @struct.dataclass
 class TD3Hyper:
-  """Numeric TD3 hyperparameters (SPEC §2 defaults). Leaves: vmappable."""
+  """Numeric TD3 hyperparameters (docs/tasks.md §2 defaults). Leaves: vmappable."""
 
   actor_lr: float = 1e-4
   critic_lr: float = 1e-3

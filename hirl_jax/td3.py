@@ -1,4 +1,4 @@
-"""TD3 (Fujimoto et al., 2018) as pure functions, plus the 300-300 networks of SPEC §2.
+"""TD3 (Fujimoto et al., 2018) as pure functions, plus the 300-300 networks of docs/tasks.md §2.
 
 Each loss is a function of arrays and params that other JAX code can import and call.
 """
@@ -107,7 +107,7 @@ def target_policy_action(mean_action: jax.Array, key: jax.Array, noise_std, nois
                          low: jax.Array, high: jax.Array) -> jax.Array:
   """Target policy smoothing: a' = clip(pi'(s') + clip(eps, -c, c), low, high), eps ~ N(0, sigma^2).
 
-  Noise in the action's own (absolute) units, as SPEC §2 gives it: sigma 0.2, c 0.5.
+  Noise in the action's own (absolute) units, as docs/tasks.md §2 gives it: sigma 0.2, c 0.5.
   """
   eps = jnp.clip(noise_std * jax.random.normal(key, mean_action.shape), -noise_clip, noise_clip)
   return jnp.clip(mean_action + eps, low, high)
@@ -148,5 +148,5 @@ def soft_update(target, online, tau):
 
 
 def exploration_action(mean_action: jax.Array, key: jax.Array, noise_std, low, high) -> jax.Array:
-  """Gaussian exploration in absolute units (SPEC: sigma 1.0), clipped to the action box."""
+  """Gaussian exploration in absolute units (reference: sigma 1.0), clipped to the action box."""
   return jnp.clip(mean_action + noise_std * jax.random.normal(key, mean_action.shape), low, high)

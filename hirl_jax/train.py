@@ -36,14 +36,14 @@ from hirl_jax.buffer import ReplayBuffer, buffer_init
 
 # `jax.jit(f, compiler_options=QUICK_COMPILE)`: XLA's CPU backend optimisation off (LLVM at -O0,
 # no fusion emitters). Same float32 maths, not always the same bits. On the 2-core CPU of
-# docs/ci-profile.md (session 8) training programs compiled ~30 % faster and ran ~2x slower:
+# docs/ci-profile.md) training programs compiled ~30 % faster and ran ~2x slower:
 # for smoke runs (experiments/run.py's compile=quick) and the tests' short programs.
 QUICK_COMPILE = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
 
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
-  """Static settings every algorithm shares: they fix shapes or the program's structure (SPEC §2
+  """Static settings every algorithm shares: they fix shapes or the program's structure (docs/tasks.md §2
   defaults). `algo` is an algorithm object (hirl_jax.algos) or a registered name; its own
   settings are its fields (algos.train_config builds both from one set of keywords)."""
 
@@ -91,14 +91,14 @@ class Hyper:
 
   lo: TD3Hyper = TD3Hyper()  # the low level (or the flat agent for algo="td3")
   hi: TD3Hyper = TD3Hyper()
-  high_reward_scale: float = 0.1  # SPEC §2: high-level reward is 0.1 x the sum of task rewards
-  # HiRL (SPEC §3; docs/hirl-defaults.md)
+  high_reward_scale: float = 0.1  # docs/tasks.md §2: high-level reward is 0.1 x the sum of task rewards
+  # HiRL (docs/tasks.md §3; docs/hirl-defaults.md)
   alpha_pi: float = 0.5  # eq. 6: weight of the policy distillation
   alpha_q_max: float = 1.0  # eq. 9: alpha_Q rises from 0 to this over each phase
   beta_start: float = 0.5  # eq. 10-11: merge weight at the first merge ...
   beta_end: float = 0.1  # ... falling linearly to this at the end of training
   p_threshold: float = 0.5  # eq. 12: probability that the high level, not the student, acts
-  # HAC (SPEC §4)
+  # HAC (docs/tasks.md §4)
   hac_threshold: float = 1.0  # a subgoal counts as reached within this distance on its dims
   hac_test_prob: float = 0.3  # probability that a subgoal is tested (noise-free low level)
   her_ratio: float = 0.5  # share of sampled transitions relabeled with a future achieved goal

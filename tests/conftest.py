@@ -20,7 +20,7 @@ run.use_compilation_cache()
 GROUPS = {"tests/test_envs.py": "mjx-ants", "tests/test_faithful.py": "mjx-ants"}
 
 # Test files by their seconds in a two-worker fresh-clone run, heaviest first (docs/ci-profile.md,
-# session 33, with brax's SAC on Ant Maze taken out; test_envs.py and test_faithful.py count as
+# with brax's SAC on Ant Maze taken out; test_envs.py and test_faithful.py count as
 # one unit, their group); a file not listed goes first, as its cost is unknown.
 BY_COST = ["test_envs.py", "test_faithful.py", "test_run.py", "test_point_layouts.py",
            "test_brax_train.py", "test_train.py", "test_hac.py", "test_golden.py", "test_faults.py",

@@ -3,7 +3,7 @@ replaced by MuJoCo's Euler step for the point mass alone, and no walls.
 
 Why: every trainer program compiles the env step twice (collection and evaluation), and MJX's
 pipeline is about half of a tiny trainer program's compile time (a tiny HiRL block: 81-93 s on
-the point maze, 41 s on this double; docs/ci-profile.md, session 5). The
+the point maze, 41 s on this double; docs/ci-profile.md). The
 tests that use this double check the trainer (vmap, sharding, phases, merges, update counts,
 relabeling, buffers, fault handling), not the physics: the physics is tested against MuJoCo C
 in test_faithful.py and test_envs.py, and the learning tests (test_schedules.py runs the runner's

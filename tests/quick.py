@@ -3,11 +3,11 @@ more to compile, such as a whole training loop run for a few iterations.
 
 They are compiled with `hirl_jax.train.QUICK_COMPILE`, XLA's CPU backend optimisation off: on
 this 2-core CPU test_hirl.py and test_update_counts.py took 243 s instead of 368 s, while
-running about 2x slower (docs/ci-profile.md, session 8). The maths is the same float32 maths, but
+running about 2x slower (docs/ci-profile.md). The maths is the same float32 maths, but
 not always bit for bit the program a default `jax.jit` makes, so a test that compares two
 programs bitwise compiles both here. Tests whose cost is running keep `jax.jit`: the learning
 tests, and the MJX ant rollouts of test_faithful.py and test_envs.py, which each run several
-times and at -O0 ran 1.7-3x slower (docs/ci-profile.md, session 5).
+times and at -O0 ran 1.7-3x slower (docs/ci-profile.md).
 """
 
 import functools

@@ -4,7 +4,7 @@ and `sac.train` through the runner (`algo=brax_sac`) learning the point maze's f
 brax's trainers jit their own functions, so `compiler_options` cannot reach them; each test
 runs in a subprocess with `quick.XLA_FLAGS` (XLA's CPU backend optimisation off, as the other
 tests' short programs), which apply to every program it compiles. On this 2-core CPU that
-halved the tiny SAC run on the point maze (100 s to 50 s, docs/ci-profile.md, session 9).
+halved the tiny SAC run on the point maze (100 s to 50 s, docs/ci-profile.md).
 tests/test_brax.py checks the runner's side and the adapter without running brax's trainers.
 """
 
@@ -63,8 +63,8 @@ TRAIN = """
 # and brax's wrappers (envs/brax_bridge.py) are one code path for every task, and the MJX ants'
 # steps are tested in test_envs.py and test_faithful.py, so a trainer on the ant exercises
 # nothing these miss and compiles the ant step again in each of brax's programs: PPO on Ant Maze
-# went in session 24 (~115 s alone), SAC on Ant Maze in session 33 (212 s of a two-worker CI
-# run; docs/ci-profile.md).
+# cost ~115 s alone, SAC on Ant Maze 212 s of a two-worker CI run (docs/ci-profile.md), and both
+# were taken out.
 def test_brax_ppo_runs_on_the_adapted_point_maze():
   """A tiny budget of brax's `ppo.train` (256 env steps, 20-step episodes): its training loop,
   its evaluator on the eval env (one episode per eval goal) and its policy all run on

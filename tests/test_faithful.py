@@ -1,4 +1,4 @@
-"""The MJX models against SPEC's reference physics in MuJoCo C (RK4, 0.02 s, every geom colliding).
+"""The MJX models against the reference physics in MuJoCo C (RK4, 0.02 s, every geom colliding).
 
 Both simulators get the same 64 start states (drawn by `env.reset`) and the same uniform random
 action sequences, 100 control steps each: what the warm-up and early training see. Trajectories

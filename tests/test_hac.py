@@ -1,4 +1,4 @@
-"""HAC (SPEC §4): hindsight action and goal transitions, subgoal testing, bounded critics."""
+"""HAC (docs/tasks.md §4): hindsight action and goal transitions, subgoal testing, bounded critics."""
 
 
 import jax
@@ -127,15 +127,16 @@ def test_bounded_critic_starts_at_q_init_and_clips_its_targets():
 def test_hac_learns_the_point_mazes_first_goal():
   """HAC as the runner builds it (`env=pointmaze algo=hac`: the reference's squared TD error
   and optimistic critic initialisation, 4 envs, 128-128) on the real MJX point U-maze, 2 seeds
-  vmapped for 24k steps: at least one seed reaches success >= 0.8 at (16, 0), and at the first
-  evaluation (4k steps, 1.5k after the warm-up) the seeds' mean success there is at most 0.5.
+  vmapped for 24k steps: at least one seed has success >= 0.8 at (16, 0) at the last evaluation,
+  and at the first (4k steps, 1.5k after the warm-up) the seeds' mean success there is at most
+  0.5. When written, the two seeds read 0, 0, 1.0, 0, 0, 1.0 and 0, 0, 0, 0.8, 0.8, 1.0.
 
-  Before session 16 (Huber loss, critics starting at -H / 2) HAC's high critic saturated at 0
+  With a Huber loss and critics starting at -H / 2, HAC's high critic saturated at 0
   within 6k steps on this maze, and none of 4 seeds had a successful episode on any goal to
   48k (docs/results/point/README.md, HAC). With the reference's critics 4 of 4 seeds reached
   0.8 at (16, 0) by 18k in that run, and 3 of 4 by 20k in another (one peaked at 0.5); success
-  oscillates between evaluations, so the test asks for one of two seeds at any evaluation.
-  Flat TD3 and HIRO need ~20k."""
+  oscillates between evaluations, so the test asks for one of two seeds. Flat TD3 and HIRO need
+  ~20k."""
   cfg = run.compose(["env=pointmaze", "algo=hac", "steps=24000", "eval_every=4000",
                      "eval_episodes=10"])
   env, trainer, hyper, _ = run.build(cfg)
@@ -144,6 +145,6 @@ def test_hac_learns_the_point_mazes_first_goal():
   _, m = jax.jit(jax.vmap(trainer.train, in_axes=(0, None)))(keys, hyper)
   succ = np.asarray(m["success"])[:, :, env.eval_goal_names.index("16,0")]  # (seeds, blocks)
   assert succ[:, 0].mean() <= 0.5, succ
-  assert succ.max() >= 0.8, succ
+  assert succ[:, -1].max() >= 0.8, succ
   for k in ("lo_critic", "lo_actor", "hi_critic", "hi_actor"):
     assert np.isfinite(np.asarray(m[k])).all()

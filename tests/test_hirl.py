@@ -1,4 +1,4 @@
-"""HiRL (SPEC §3): the equations, the phases, the merge, multi-policy interaction."""
+"""HiRL (docs/tasks.md §3): the equations, the phases, the merge, multi-policy interaction."""
 
 import functools
 

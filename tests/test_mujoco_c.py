@@ -4,7 +4,7 @@
   same starts and the same actions, up to the float32 rounding of the state between control
   steps (checked over the first control steps, before the chaos of a legged body amplifies
   that rounding).
-- Over 100 random-action control steps it reads like SPEC's reference physics by the checks
+- Over 100 random-action control steps it reads like the reference physics by the checks
   tests/test_faithful.py applies to MJX.
 - An unstable step comes back as NaN, which the trainer counts as a physics blow-up.
 - The trainer trains on it, and a run's metrics are the same on a rerun.

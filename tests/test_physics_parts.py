@@ -1,5 +1,5 @@
 """The ant tasks' own physics parts against MJX's: envs/solver.py and envs/collision.py (Push,
-Fall, and Maze since session 37).
+Fall, and Maze since env_defaults=3).
 
 * The exact-line-search Newton solver must land where MJX's solver lands when MJX is given
   MuJoCo C's budget (100 Newton steps, 50 line-search steps), on states from random-action

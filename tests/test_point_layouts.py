@@ -1,4 +1,4 @@
-"""The point-mass layouts that need a hierarchy (issue 15): each builds, resets inside its start
+"""The point-mass layouts that need a hierarchy: each builds, resets inside its start
 cell, and a scripted point following the corridor's cell centres reaches every eval goal within
 an episode, while heading straight for the last goal ends against a wall."""
 
@@ -124,7 +124,7 @@ def _runner_success(overrides, goal, seeds=2):
 
 
 def test_hiro_finds_the_sparse_switchbacks_first_goal_and_flat_td3_does_not():
-  """HIRO's CI-sized learning test, with the control issue 14 asks for: a goal where HIRO beats
+  """HIRO's CI-sized learning test, with a flat control: a goal where HIRO beats
   flat TD3 under the same budget. `env=pointswitchback_sparse` is the switchback (4 envs,
   128-128, half the paper's updates per env step, 200-step episodes) with the reward -1 until
   within 5 of the goal and the eval goals as training goals, so nothing but exploration finds
@@ -132,8 +132,9 @@ def test_hiro_finds_the_sparse_switchbacks_first_goal_and_flat_td3_does_not():
   dense reward and the high level's subgoals carry the point far; flat TD3's noise is one step
   long. 2 seeds each, vmapped, 24k steps: at least one HIRO seed reaches success >= 0.8 at
   (32, 0) and holds it at the last evaluation, after 0 at the first (4k steps); no TD3 seed
-  reaches 0.8 there at any evaluation. When written, HIRO's seed 1 held 1.0 from 16k and seed
-  0 stayed at 0; TD3's seeds were 0 at every evaluation (one of seed 1's touched the goal in 4
+  reaches 0.8 there at any evaluation, while the same TD3 under the dense reward reaches it at
+  both seeds by 12k (so a broken TD3 fails the test). When written, HIRO's seed 1 held 1.0 from
+  16k and seed 0 stayed at 0; TD3's seeds were 0 at every evaluation (one of seed 1's touched the goal in 4
   of 10 episodes without ending there). Run by run.py with 16 seeds each to 64k, HIRO reached
   (32, 0) in 8/16 seeds and TD3 in 1/16 (Fisher p = 0.015; by 24k 6/16 against 1/16, p = 0.08;
   docs/results/point/README.md, "HIRO against flat TD3 on the sparse switchback"): those runs
@@ -149,3 +150,8 @@ def test_hiro_finds_the_sparse_switchbacks_first_goal_and_flat_td3_does_not():
   td3, m, _ = _runner_success(common + ["algo=td3"], "32,0")
   assert (td3 < 0.8).all(), td3
   assert np.isfinite(np.asarray(m["lo_critic"])).all()
+  # the control's own control: the same TD3 learns (32, 0) on the same layout under the dense
+  # reward, which leads straight down the corridor (when written: 1.0 from 4k at both seeds)
+  dense, _, _ = _runner_success(["env=pointswitchback", "steps=12000", "eval_every=4000",
+                                 "eval_episodes=10", "algo=td3"], "32,0")
+  assert (dense[:, -1] >= 0.8).all(), dense

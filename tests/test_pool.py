@@ -312,7 +312,7 @@ def test_steal_summary_weights_each_block_by_its_seconds():
 
 
 def test_compare_prints_each_runs_steal(tmp_path, capsys):
-  a = _run(tmp_path / "a", 0, [[0.9, 0.5]])  # no steal column, as before session 38
+  a = _run(tmp_path / "a", 0, [[0.9, 0.5]])  # no steal column, as runs written before it existed
   b = _run(tmp_path / "b", 1, [[0.2, 1.0]])
   path = os.path.join(b, "metrics.csv")
   rows = run_folder.read_rows(path)

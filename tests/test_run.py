@@ -29,16 +29,19 @@ def _on_the_double():
     yield
 
 
-CPU_READINGS = []  # the tiny run's cpu_times() readings, in order (test_steal_per_block)
+# The tiny run's cpu_times() readings, (steal, total) ticks, in order: its start and after each
+# of its 2 blocks, 5 % of the first block's ticks stolen and 30 % of the second's. Synthetic, so
+# that a run that wrote 0.0 or read steal wrongly fails on a host without steal too.
+CPU_READINGS = [(100, 10_000), (150, 11_000), (450, 12_000)]
+CPU_CALLS = []  # how many times the tiny run read them
 
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
   assert isinstance(run.build(run.compose(TINY + ["algo=hiro"]))[0], FreePointMaze)
   out = tmp_path_factory.mktemp("runs") / "hiro"
-  real = run.cpu_times
   with pytest.MonkeyPatch.context() as mp:
-    mp.setattr(run, "cpu_times", lambda: CPU_READINGS.append(real()) or CPU_READINGS[-1])
+    mp.setattr(run, "cpu_times", lambda: CPU_CALLS.append(1) or CPU_READINGS[len(CPU_CALLS) - 1])
     assert run.main(TINY + ["algo=hiro", f"out={out}"]) == 0
   return out
 
@@ -104,13 +107,11 @@ def test_seconds_and_first_success(tiny_run):
 
 def test_steal_per_block(tiny_run):
   """metrics.csv's `steal` is, per evaluation, the share of the machine's CPU time stolen since
-  the one before (the first: since the run started), from the run's own /proc/stat readings."""
+  the one before (the first: since the run started), from the run's cpu_times() readings."""
   rows = run_folder.read_rows(str(tiny_run / "metrics.csv"))
-  assert len(CPU_READINGS) == 3 and all(r is not None for r in CPU_READINGS)  # start, 2 blocks
-  for b, step in enumerate((800, 1600)):
-    want = runtime.steal_share(CPU_READINGS[b], CPU_READINGS[b + 1])
-    assert want is not None and 0.0 <= want <= 1.0
-    assert {r["steal"] for r in rows if r["step"] == step} == {round(want, 4)}
+  assert len(CPU_CALLS) == 3  # the start and the 2 blocks
+  for step, want in ((800, 0.05), (1600, 0.3)):
+    assert {r["steal"] for r in rows if r["step"] == step} == {want}
 
 
 def test_record_machine_appends_and_leaves_an_unreadable_file_as_it_is(tmp_path, capsys):
@@ -338,8 +339,26 @@ def test_compare_and_render_on_the_tiny_run(tiny_run, tmp_path, capsys):
   assert (tmp_path / "cmp" / "learning_curves.png").exists()
   assert (tmp_path / "cmp" / "best_final.png").exists()
   assert render.main([str(tiny_run), "--every", "10", "--size", "64"]) == 0
-  assert (tiny_run / "policy_16_0.gif").stat().st_size > 0
+  _check_gif(tiny_run / "policy_16_0.gif", frames=-(-100 // 10), size=64)
   assert compare.main([str(tmp_path)]) == 2
+
+
+def _check_gif(path, frames, size, frame_ms=1000):
+  """The gif plays `frames` frames of `frame_ms` each (the writer merges identical consecutive
+  frames, adding their durations) at size x size, with the eval goals drawn red in each."""
+  import imageio.v3 as iio
+  from PIL import Image
+  with Image.open(path) as im:
+    ms = []
+    for i in range(im.n_frames):
+      im.seek(i)
+      ms.append(im.info["duration"])
+  assert sum(ms) == frames * frame_ms and all(m % frame_ms == 0 for m in ms), ms
+  video = iio.imread(path)[..., :3].astype(int)
+  assert video.shape == (len(ms), size, size, 3), video.shape
+  r, g, b = video[..., 0], video[..., 1], video[..., 2]
+  red = (r > 150) & (g < 90) & (b < 90)
+  assert red.any(axis=(1, 2)).all()
 
 
 def _without_compile(args):
@@ -553,8 +572,8 @@ VALUES = ["true", "[1,2]", "[]", "1e-3", "null", "${x}", "antmaze", "hac", "-1",
 
 def test_env_defaults_rebuild_the_physics_a_run_was_made_with(tmp_path):
   """`env_defaults`: 3 (today's) trains Maze at 0.01 s with envs/solver.py and closed-form wall
-  contacts; 2 (session 36) rebuilds MJX's solver and collision at 0.01 s; 1, or a config.yaml
-  without the key (a run written before session 36), those at 0.02 s, an explicit override
+  contacts; 2 rebuilds MJX's solver and collision at 0.01 s; 1, or a config.yaml
+  without the key (a run written before it existed), those at 0.02 s, an explicit override
   still winning; other envs are the same in all. Resuming such an old Maze run without
   env_defaults=1 is refused with that advice, before anything compiles."""
   from omegaconf import OmegaConf
@@ -698,10 +717,11 @@ def test_nonfinite_params_stop_the_run_and_keep_the_last_good_checkpoint(tmp_pat
   assert all(float(r["nonfinite_params"]) > 0 for r in rows if r["step"] == "1600")
 
 
-def test_load_policy_acts_as_the_trainer_and_reproduces_the_final_evaluation(tiny_run):
+def test_load_policy_acts_as_the_trainer_and_its_episodes_are_the_trainers_evaluation(tiny_run):
   """hirl_jax.load_policy on the tiny run's last checkpoint: its actions are the trainer's own
   acting path (`subgoal`, `low_action`, the goal transition) on the restored state, and its
-  episodes reproduce metrics.csv's final success within the evaluation noise."""
+  episodes, one env step at a time from the evaluation's starts, are the trainer's evaluation
+  of that state under the same key, episode by episode (success and final distance)."""
   import jax
   import jax.numpy as jnp
 
@@ -730,21 +750,21 @@ def test_load_policy_acts_as_the_trainer_and_reproduces_the_final_evaluation(tin
   np.testing.assert_allclose(policy.act(c, obs[1], goal[0])[1].subgoal, tr.subgoal(
       st, jax.tree.map(lambda x: x[None], es.replace(obs=obs[1])), None, False, False)[0][0],
       rtol=1e-5, atol=1e-5)
-  # episodes from the eval goals: the final evaluation's success within 3 binomial SDs
-  n_ep = 10
-  step, reset = jax.jit(env.step), jax.jit(env.reset_lazy)  # the trainer's own reset
-  rows = {r["goal"]: r["success"] for r in run_folder.read_rows(str(tiny_run / "metrics.csv"))
-          if r["seed"] == 1 and r["step"] == 1600}
-  for gi, name in enumerate(env.eval_goal_names):
-    wins = 0
-    for e in range(n_ep):
-      s, carry = reset(jax.random.PRNGKey(100 + e), env.eval_goals[gi]), policy.init()
-      for _ in range(env.config.episode_length):
-        action, carry = policy.act(carry, s.obs, s.info["goal"])
-        s = step(s, action)
-      wins += bool(s.info["success"])
-    p = (wins / n_ep + rows[name]) / 2
-    assert abs(wins / n_ep - rows[name]) <= 3 * np.sqrt(p * (1 - p) * (1 / n_ep + 1 / 2)) + 1e-6
+  # whole episodes from the evaluation's starts: the evaluation's own, episode by episode
+  key, n_ep = jax.random.PRNGKey(11), 2
+  want, _, _, _ = jax.jit(lambda st, k: tr.eval_rollout(st, k, n_ep))(st, key)
+  goals = jnp.repeat(env.eval_goals, n_ep, 0)
+  starts = jax.jit(jax.vmap(tr._reset))(jax.random.split(key, len(goals)), goals)
+  step = jax.jit(env.step)
+  for e in range(len(goals)):
+    s, carry = jax.tree.map(lambda x: x[e], starts), policy.init()
+    for _ in range(env.config.episode_length):
+      action, carry = policy.act(carry, s.obs, s.info["goal"])
+      s = step(s, action)
+    assert bool(s.info["success"]) == bool(want.info["success"][e])
+    np.testing.assert_allclose(s.info["distance"], want.info["distance"][e], rtol=1e-4,
+                               atol=1e-4)
+  assert len(set(np.round(np.asarray(want.info["distance"]), 3))) > 1  # episodes differ
   with pytest.raises(ValueError, match="seed=5"):
     load_policy(str(tiny_run), seed=5)
 
@@ -846,6 +866,7 @@ def test_load_policy_and_render_read_a_workers_run(workers_run):
   with pytest.raises(ValueError, match="seed-<i>"):
     run_folder.load_state(str(workers_run))
   assert render.main([str(workers_run), "--seed", "1", "--every", "10", "--size", "64"]) == 0
+  _check_gif(workers_run / "policy_16_0.gif", frames=-(-100 // 10), size=64)
 
 
 def test_high_critic_probe_on_the_tiny_run(tiny_run, capsys):
@@ -1167,3 +1188,32 @@ def test_help_lists_the_groups_their_choices_and_the_common_keys(flag, capsys):
   assert ("keep_every=null also keep every checkpoint whose index is a multiple of this "
           "(orbax's keep_period)") in flat
   assert "resume=false continue the run in `out` from its last checkpoint" in flat
+
+
+def test_estimate_line_adds_the_blocks_left_to_the_time_so_far():
+  line = run.estimate_line(600.0, 120.0, 30, 40, [run.FAST_HINT])
+  assert line == ("run.py: estimated wall-clock for the whole run: 1.2 h (10.0 min so far, 30 of "
+                  "40 blocks left at 120 s each); to cut it, " + run.FAST_HINT)
+  assert run.estimate_line(30.0, 10.0, 3, 5, []).startswith(
+      "run.py: estimated wall-clock for the whole run: 1.0 min (0.5 min so far, 3 of 5 blocks")
+  cfg = run.compose(TINY + ["algo=hiro"])  # 2 seeds vmapped
+  hints = run.cost_hints(cfg, TINY)
+  assert hints[0] == run.FAST_HINT and len(hints) == (2 if len(os.sched_getaffinity(0)) > 1 else 1)
+  assert run.FAST_HINT not in run.cost_hints(cfg, TINY + ["schedule=fast"])
+  assert run.cost_hints(run.compose(TINY + ["workers=1", "seeds=1"]), ["schedule=fast"]) == []
+
+
+def test_a_run_prints_its_estimated_wall_clock_after_its_first_timed_block(tmp_path, capsys):
+  """3 blocks: after the second (the first without compiling), one line whose total is the time
+  so far plus the one block left at the second block's time, with the CPU's hints."""
+  import re
+  args = [a.replace("steps=1600", "steps=2400") for a in TINY] + ["algo=hiro"]
+  assert run.main(args + [f"out={tmp_path / 'eta'}"]) == 0
+  lines = [ln for ln in capsys.readouterr().out.splitlines() if "estimated wall-clock" in ln]
+  assert len(lines) == 1, lines
+  m = re.search(r"run: ([\d.]+) (min|h) \(([\d.]+) min so far, 1 of 3 blocks left at (\d+) s each\)",
+                lines[0])
+  assert m, lines[0]
+  total = float(m[1]) * (60 if m[2] == "min" else 3600)
+  assert total == pytest.approx(float(m[3]) * 60 + float(m[4]), abs=0.05 * 60 + 0.5 + 3)
+  assert run.FAST_HINT in lines[0]

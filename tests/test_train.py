@@ -184,7 +184,7 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   built = _tiny("hiro", total_steps=800, shared_first_layer=False)
   b_built = built.algo.high_batch(built, st, rows, jax.random.PRNGKey(6))
   np.testing.assert_allclose(np.asarray(b_built.action), np.asarray(want), rtol=1e-6, atol=1e-6)
-  # train.correction_random sets the candidates the trainer's correction draws (SPEC: 8)
+  # train.correction_random sets the candidates the trainer's correction draws (reference: 8)
   few = _tiny("hiro", total_steps=800, correction_random=2)
   want_few = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"], rows["states"],
                                         rows["actions"], policy, on.dims, on.limits, 2)
@@ -192,7 +192,7 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   np.testing.assert_allclose(np.asarray(few.algo.high_batch(few, st, rows, jax.random.PRNGKey(6)).action),
                              np.asarray(want_few), rtol=1e-6, atol=1e-6)
   # train.correction_fraction relabels the first share of the (uniformly drawn) rows only; the
-  # rest keep their stored goals (SPEC: all rows)
+  # rest keep their stored goals (reference: all rows)
   half = _tiny("hiro", total_steps=800, correction_fraction=0.5)
   got_half = np.asarray(half.algo.high_batch(half, st, rows, jax.random.PRNGKey(6)).action)
   want_half = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"][:32],

@@ -20,7 +20,7 @@ _spec.loader.exec_module(tt)
 @pytest.mark.parametrize("algo", ["hiro", "hirl", "hirl_norelabel", "hirl_noex"])
 def test_every_algorithm_the_benchmark_times_builds(algo):
   """`--algo hiro,hirl` is the default; HiRL's config must fit a student phase into the
-  benchmark's nominal budget (it did not from 84f1812 to session 29: the hirl case raised)."""
+  benchmark's nominal budget (it did not at 84f1812: the hirl case raised)."""
   _, tr, _ = tt.build("pointmaze", algo, [])
   assert tr.cfg.algo.name == algo
   if algo.startswith("hirl"):

@@ -63,7 +63,7 @@ def test_update_counts_per_iteration_point_maze():
 
 
 def test_default_ant_configuration_runs():
-  """SPEC §2's configuration on Ant Maze (only the warm-up and the buffer are shortened): the
+  """docs/tasks.md §2's configuration on Ant Maze (only the warm-up and the buffer are shortened): the
   paper's update counts, finite losses, and relabeled goals inside the 15-D limits."""
   env = envs.make("antmaze")
   cfg = algos.train_config("hiro", total_steps=1000, eval_every=1000, warmup_steps=40,

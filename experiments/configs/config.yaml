@@ -1,4 +1,4 @@
-# The runner's base config: SPEC §2 (HIRO) values. `env=`, `algo=` and `schedule=` pick a file
+# The runner's base config: docs/tasks.md §2 (HIRO) values. `env=`, `algo=` and `schedule=` pick a file
 # from env/, algo/ and schedule/, which override what they need (in that order: a schedule
 # overrides the env's training settings), then env_algo/<env>_<algo>.yaml where one exists (a
 # setting for one algorithm on one layout); any key below can be overridden as path=value.
@@ -22,8 +22,8 @@ workers: 1  # processes the seeds run in. 1: every seed vmapped in this one prog
 only_seed: null  # i: run seed i of the `seeds` alone, with its stream from the whole run
                  # (what each of the workers' processes runs)
 steps: 1000000  # env steps per seed (rounded up to whole eval blocks)
-eval_every: 50000  # env steps per seed between evaluations (SPEC §1.4: 50,000)
-eval_episodes: 50  # noise-free episodes per eval goal (SPEC §1.4: 50)
+eval_every: 50000  # env steps per seed between evaluations (docs/tasks.md §1.4: 50,000)
+eval_episodes: 50  # noise-free episodes per eval goal (docs/tasks.md §1.4: 50)
 out: null  # results folder; default runs/<env>-<algo>
 resume: false  # continue the run in `out` from its last checkpoint
 checkpoint_every: 1  # evaluations between orbax checkpoints
@@ -53,8 +53,8 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   policy_delay: 2
   segments_per_iter: 2
   correction_random: 8  # the correction's random candidates besides the stored goal and
-                        # s_{t+c} - s_t (SPEC: 8); fewer are cheaper (docs/schedules.md)
-  correction_fraction: 1.0  # the share of each high-level batch the correction relabels (SPEC:
+                        # s_{t+c} - s_t (reference: 8); fewer are cheaper (docs/schedules.md)
+  correction_fraction: 1.0  # the share of each high-level batch the correction relabels (the reference:
                             # 1.0); the rest keep their stored goals (docs/schedules.md)
   shared_first_layer: true  # the correction's first layer from per-step and per-candidate parts:
                            # same maths up to rounding (benchmarks/update_parts.py)
@@ -63,7 +63,7 @@ train:  # hirl_jax.train.TrainConfig (static: fixes shapes and structure)
   t_student: 100000
   recent_window: 10000
   merge_targets: true
-  student_init: fresh  # SPEC §3: every phase's student is a new random init; teacher: a copy of
+  student_init: fresh  # docs/tasks.md §3: every phase's student is a new random init; teacher: a copy of
                        # the high level (fresh Adam), so the merge averages aligned networks
   # HAC: each bounded critic -H sigmoid(f + offset) reads this at initialisation (f = 0), as
   # in HAC's reference (critic.py: q_init = -0.067); must lie in (-c, 0)

@@ -1,4 +1,4 @@
-"""HAC (Levy et al., 2019; SPEC §4), two levels: subgoals are positions reached within a
+"""HAC (Levy et al., 2019; docs/tasks.md §4), two levels: subgoals are positions reached within a
 threshold; hindsight action and goal transitions, subgoal testing with penalty -H, critics
 bounded to [-H, 0] (H: the level's steps per episode) and no target networks. The transition
 maths is hirl_jax/hac.py; here is how the trainer's segments become HAC's batches.

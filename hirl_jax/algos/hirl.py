@@ -1,4 +1,4 @@
-"""HiRL (SPEC §3): HIRO plus a student high level. After `t_init` env steps of HIRO, every
+"""HiRL (docs/tasks.md §3): HIRO plus a student high level. After `t_init` env steps of HIRO, every
 phase of `t_student` steps starts a fresh student, trains it on the same (relabeled) high-level
 batches by TD plus distillation from the high level (eq. 6, 9), lets it propose a share of the
 subgoals (eq. 12, multi-policy interaction) and at the phase's end merges it into the high level
@@ -38,7 +38,7 @@ class HiRL(Hiro):
   multi_policy: bool = True  # eq. 12: the student proposes subgoals (False for hirl_noex)
   recent_window: int = 10_000  # without relabel: the student samples the newest high transitions
   merge_targets: bool = True  # eq. 10-11 applied to the target networks as well
-  student_init: str = "fresh"  # SPEC §3: each phase's student is a new random init; "teacher"
+  student_init: str = "fresh"  # docs/tasks.md §3: each phase's student is a new random init; "teacher"
   # starts it as a copy of the high level (networks and targets; fresh Adam states), so that the
   # merge interpolates between a network and its own fine-tuned copy (docs/deviations.md)
 

@@ -1,4 +1,4 @@
-"""HIRO (Nachum et al., 2018; SPEC §2): the two-level hierarchy with TD3 at both levels and the
+"""HIRO (Nachum et al., 2018; docs/tasks.md §2): the two-level hierarchy with TD3 at both levels and the
 off-policy correction, which relabels each sampled high-level transition's subgoal with the
 candidate that best explains the stored low-level actions under the current low level.
 
@@ -28,9 +28,9 @@ class Hiro(TwoLevel):
   name: str = "hiro"
   relabel: bool = True  # the off-policy correction (False: the stored subgoals)
   correction_random: int = 8  # random candidates besides the stored goal and s_{t+c} - s_t
-  # (SPEC §2: 8); fewer are cheaper (docs/schedules.md, "Fewer correction candidates")
+  # (docs/tasks.md §2: 8); fewer are cheaper (docs/schedules.md, "Fewer correction candidates")
   correction_fraction: float = 1.0  # the share of each high-level batch the correction relabels
-  # (SPEC §2: all of it); the other rows keep their stored goals (docs/schedules.md)
+  # (docs/tasks.md §2: all of it); the other rows keep their stored goals (docs/schedules.md)
   shared_first_layer: bool = True  # the correction's first layer from per-step and per-candidate
   # parts, not from 100x10x10 built inputs (same maths up to rounding; hiro.correction_first_layer)
 

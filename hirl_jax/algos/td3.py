@@ -31,7 +31,7 @@ class TD3(Algorithm):
 
   def store(self, tr, st, tr_steps, subgoal, env_start, tested):
     flat = lambda x: x.reshape((-1,) + x.shape[2:])
-    one = jnp.ones(tr.cfg.c * tr.cfg.num_envs)  # the time limit is not terminal (SPEC §1.4)
+    one = jnp.ones(tr.cfg.c * tr.cfg.num_envs)  # the time limit is not terminal (docs/tasks.md §1.4)
     rows = {"o": flat(tr_steps["o"]), "a": flat(tr_steps["a"]), "r": flat(tr_steps["task_r"]),
             "o2": flat(tr_steps["o2"]), "d": one}
     return st.replace(lo_buf=buffer_add(st.lo_buf, rows))

@@ -1,4 +1,4 @@
-"""The two-level hierarchy HIRO, HAC and HiRL share (SPEC §2): every c env steps the high level
+"""The two-level hierarchy HIRO, HAC and HiRL share (docs/tasks.md §2): every c env steps the high level
 proposes a relative subgoal on the goal space; in between the subgoal moves by the goal
 transition; the low level acts on its state (own x, y zeroed) and the subgoal and is rewarded
 -||s + g - s'||. The high level's transition is the segment: (s_t, g_t, 0.1 x the summed task

@@ -1,5 +1,5 @@
 # @package _global_
-# Two-level HAC (SPEC §4): hindsight action and goal transitions, subgoal testing with penalty
+# Two-level HAC (docs/tasks.md §4): hindsight action and goal transitions, subgoal testing with penalty
 # -H, critics bounded to [-H, 0], no target networks. Subgoals are positions (x, y; z on Fall).
 # As in HAC's reference (critic.py): the squared TD error (the Huber loss starves the bounded
 # critic's sigmoid of gradient, which saturated HAC's high critic: docs/results/point/README.md)

@@ -1,3 +1,3 @@
 # @package _global_
-# HIRO (SPEC §2): two-level TD3 with the off-policy goal correction.
+# HIRO (docs/tasks.md §2): two-level TD3 with the off-policy goal correction.
 algo: hiro

@@ -1,4 +1,4 @@
 # @package _global_
-# SPEC §1 task with SPEC §2 training settings (the base config).
+# docs/tasks.md §1 task with docs/tasks.md §2 training settings (the base config).
 env: antmaze
 steps: 4000000

@@ -1,5 +1,5 @@
 # @package _global_
-# A point-mass layout meant to need a hierarchy (envs/tasks.py, issue 15): pointswitchback two
+# A point-mass layout meant to need a hierarchy (envs/tasks.py): pointswitchback two
 # cells wider. Its last eval goal (0, -16) lies 16 behind the start's wall and ~100 along the
 # corridor: an optimal flat agent discounting 0.99 per control step stays pressed into the wall,
 # an optimal high level discounting 0.99 per subgoal goes round

@@ -1,5 +1,5 @@
 # @package _global_
-# The cheap point-mass U-maze (not in SPEC; docs/deviations.md). The point crosses the maze in
+# The cheap point-mass U-maze (not in the reference; docs/deviations.md). The point crosses the maze in
 # about 50 control steps, so episodes are 100 steps; actions are in [-1, 1], so the low level's
 # noises are scaled from the ant's [-30, 30] x sigma 1.0 to 0.2. Four envs per seed and half the
 # paper's updates per env step make 150k steps take a few minutes here.

@@ -1,5 +1,5 @@
 # @package _global_
-# A point-mass layout that needs a hierarchy (envs/tasks.py, issue 15): the dense reward leads
+# A point-mass layout that needs a hierarchy (envs/tasks.py): the dense reward leads
 # into a wall for its last eval goal. Training settings are the point maze's
 # (experiments/configs/env/pointmaze.yaml) with 200-step episodes: the corridor to the last
 # goal is 80-104 long and the point moves at most 1 per control step. 600k steps: flat TD3 (16

@@ -1,6 +1,6 @@
 # @package _global_
 # The zigzag with a sparse reward (-1 per step until within 5 of the goal, then 0; not in
-# SPEC, docs/deviations.md) and its three eval goals as the training goals, as
+# the reference, docs/deviations.md) and its three eval goals as the training goals, as
 # pointswitchback_sparse.yaml does for the switchback: a check task where only exploration
 # finds a goal. Not evidence of a hierarchy: 8 seeds each to 64k, HIRO reached (24, 0) in 3,
 # flat TD3 in 4, neither the goals behind a turn (docs/results/point/README.md, "The sparse

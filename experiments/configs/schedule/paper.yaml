@@ -1,2 +1,2 @@
 # @package _global_
-# The paper's schedule (SPEC §2): the base config's values, unchanged. This is the default.
+# The paper's schedule (docs/tasks.md §2): the base config's values, unchanged. This is the default.
