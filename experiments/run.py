@@ -82,8 +82,8 @@ def usage() -> str:
     text = f.read()
   defaults = dict(re.findall(r"^  - (\w+): (\w+)$", text, re.M))
   lines = ["usage: python experiments/run.py [key=value ...]   (or python -m experiments.run)",
-           "", "Trains, evaluates every eval_every env steps and writes a run folder (README,",
-           "Training). Overrides are Hydra's key=value.", "", "config groups:"]
+           "", "Trains, evaluates every eval_every env steps and writes a run folder",
+           "(docs/guide.md). Overrides are Hydra's key=value.", "", "config groups:"]
   for group in GROUPS:
     names = sorted(f[:-5] for f in os.listdir(os.path.join(CONFIG_DIR, group))
                    if f.endswith(".yaml"))
@@ -785,7 +785,7 @@ def main_one(cfg, env, trainer, hyper, blocks, out, t_start, cpu_before, hints=(
   cores = len(os.sched_getaffinity(0))
   if seeds > 1 and cores > 1 and jax.default_backend() == "cpu":
     print(f"run.py: {seeds} seeds vmapped on a CPU; workers={min(cores, seeds)} runs them "
-          f"faster, a process per core (README, Training)", flush=True)
+          f"faster, a process per core (docs/guide.md)", flush=True)
   bar = tqdm(total=blocks * cfg.eval_every, initial=start * cfg.eval_every, unit="step",
              desc=f"{cfg.env}/{cfg.algo}", dynamic_ncols=True)
   t_loop, steps_start = time.perf_counter(), start * cfg.eval_every

@@ -772,7 +772,7 @@ def test_load_policy_acts_as_the_trainer_and_its_episodes_are_the_trainers_evalu
 def test_readme_load_policy_example_runs(tiny_run, capsys):
   import re
   readme = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "README.md")
-  section = open(readme).read().split("## In the JAX RL ecosystem", 1)[1]
+  section = open(readme).read().split("## A trained policy in your own code", 1)[1]
   code = re.findall(r"```python\n(.*?)```", section, re.S)[0]
   assert '"runs/pointmaze-hiro"' in code
   scope = {}
