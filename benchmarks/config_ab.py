@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 
 
-from benchmarks.xla_flags import alternating_rounds, round_args  # noqa: E402
+from benchmarks.common import alternating_rounds, round_args
 
 
 def main():

@@ -23,37 +23,7 @@ import numpy as np
 import envs
 from envs.maze import build_xml
 from hirl_jax.runtime import tune_malloc
-
-
-def compile_rollout(env, batch: int, steps: int):
-  """(compiled fn(key) -> obs, compile seconds): `steps` random-action steps of `batch` envs."""
-  def rollout(key):
-    k_reset, k_act = jax.random.split(key)
-    state = jax.vmap(env.reset)(jax.random.split(k_reset, batch))
-    def body(s, k):
-      a = jax.random.uniform(k, (batch, env.action_size), minval=env.action_low,
-                             maxval=env.action_high)
-      return jax.vmap(env.step)(s, a), None
-    state, _ = jax.lax.scan(body, state, jax.random.split(k_act, steps))
-    return state.obs
-  t0 = time.perf_counter()
-  fn = jax.jit(rollout).lower(jax.random.PRNGKey(0)).compile()
-  compile_s = time.perf_counter() - t0
-  jax.block_until_ready(fn(jax.random.PRNGKey(1)))  # warm
-  return fn, compile_s
-
-
-REPEATS = 3  # readings per rate; the best is reported (one reading moved by ~20 % run to run)
-
-
-def timed_rate(fn, batch: int, steps: int, key: jax.Array) -> float:
-  """Env steps/s of a `compile_rollout` function: the best of REPEATS calls."""
-  best = 0.0
-  for r in range(REPEATS):
-    t0 = time.perf_counter()
-    jax.block_until_ready(fn(jax.random.fold_in(key, r)))
-    best = max(best, batch * steps / (time.perf_counter() - t0))
-  return best
+from benchmarks.common import compile_rollout, timed_rate
 
 
 def mjx_rate(env, batch: int, steps: int) -> tuple[float, float]:

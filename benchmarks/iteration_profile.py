@@ -149,7 +149,8 @@ def main():
   a = p.parse_args()
   if not a.no_tune_malloc:
     tune_malloc()  # as experiments/run.py does (hirl_jax/runtime.py)
-  from benchmarks.train_throughput import build, timed
+  from benchmarks.common import timed
+  from benchmarks.train_throughput import build
   if a.run:
     from hirl_jax import load_policy
     pol = load_policy(a.run, seed=a.seed)

@@ -19,7 +19,7 @@ import argparse
 import statistics
 
 
-from benchmarks.xla_flags import alternating_rounds, round_args  # noqa: E402
+from benchmarks.common import alternating_rounds, round_args
 
 
 def main():
@@ -27,7 +27,7 @@ def main():
   round_args(p, rounds=5)
   a = p.parse_args()
   from hirl_jax.runtime import tune_malloc
-  from benchmarks.train_throughput import matmul_peaks
+  from benchmarks.common import matmul_peaks
   tune_malloc()  # the peak as the tuned trainer sees it (its 4 MB result is above the default threshold)
   peaks = [matmul_peaks()[0]]
   cases = {"glibc malloc defaults": ("", a.set, ["--no-tune-malloc"]),

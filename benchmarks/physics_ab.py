@@ -22,7 +22,7 @@ import numpy as np
 
 
 import envs  # noqa: E402
-from benchmarks.env_throughput import compile_rollout  # noqa: E402
+from benchmarks.common import compile_rollout
 
 
 def parse_variant(text: str) -> dict:

@@ -23,7 +23,7 @@ import platform
 import statistics
 
 
-from benchmarks.xla_flags import one_case, round_args  # noqa: E402
+from benchmarks.common import one_case, round_args
 
 
 def main():

@@ -22,7 +22,8 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hirl_jax.train import vmap_seeds  # noqa: E402
-from benchmarks.train_throughput import build, timed  # noqa: E402
+from benchmarks.common import timed
+from benchmarks.train_throughput import build
 from hirl_jax.runtime import tune_malloc  # noqa: E402
 
 

@@ -17,7 +17,7 @@ import statistics
 import jax  # noqa: E402
 
 import envs  # noqa: E402
-from benchmarks.env_throughput import compile_rollout, timed_rate  # noqa: E402
+from benchmarks.common import compile_rollout, timed_rate
 
 
 def main() -> None:

@@ -42,6 +42,7 @@ import envs  # noqa: E402
 from hirl_jax.runtime import tune_malloc  # noqa: E402
 from hirl_jax import algos  # noqa: E402
 from hirl_jax.train import Hyper, make_train, vmap_seeds  # noqa: E402
+from benchmarks.common import mlp_flops, timed, matmul_peaks
 
 # Task settings for the benchmark: each task's runner config (experiments/configs/env).
 TASK_CFG = {
@@ -50,10 +51,6 @@ TASK_CFG = {
                       train=dict(num_envs=4, update_ratio=0.5, hidden_lo=(128, 128),
                                  hidden_hi=(128, 128)), hyper=None),
 }
-
-
-def mlp_flops(sizes):
-  return sum(2 * a * b for a, b in zip(sizes[:-1], sizes[1:]))
 
 
 def update_flops(tr) -> float:
@@ -89,32 +86,6 @@ def update_flops(tr) -> float:
     a_hi = mlp_flops([h.obs_size, *h.hidden, h.action_size])
     total += hi + b * (tr.n_hi_updates * 2 * c_hi + tr.n_hi_updates // cfg.policy_delay * a_hi)
   return float(total)
-
-
-def timed(fn, *args, reps=3, donated=False, times=None):
-  """Best wall time of `reps` calls; each call's time is appended to `times` if given. With
-  `donated`, fn takes and returns the one state, which is threaded through the calls (as the
-  runner does), so only one copy is ever alive."""
-  times = [] if times is None else times
-  out = jax.block_until_ready(fn(*args))
-  for _ in range(reps):
-    if donated:
-      args = (out,) + args[1:]
-    t = time.perf_counter()
-    out = jax.block_until_ready(fn(*args))
-    times.append(time.perf_counter() - t)
-  return min(times[-reps:]), out
-
-
-def matmul_peaks():
-  x = jnp.ones((1024, 1024), jnp.float32)
-  t, _ = timed(jax.jit(lambda a: a @ a), x, reps=10)
-  big = 2 * 1024 ** 3 / t
-  h, w = jnp.ones((100, 300)), jnp.ones((300, 300)) * 1e-3
-  chain = jax.jit(lambda h, w: jax.lax.fori_loop(0, 200, lambda i, h: jnp.maximum(h @ w, 0), h))
-  t, _ = timed(chain, h, w, reps=5)
-  small = 200 * 2 * 100 * 300 * 300 / t
-  return big, small
 
 
 def build(task, algo, sets):

@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 
 from hirl_jax import hiro  # noqa: E402
 from hirl_jax.learner import Batch, TD3Hyper, TD3Nets, actor_step, critic_step, td3_init  # noqa: E402
-from benchmarks.train_throughput import matmul_peaks, mlp_flops, timed  # noqa: E402
+from benchmarks.common import matmul_peaks, mlp_flops, timed
 from hirl_jax.runtime import tune_malloc  # noqa: E402
 
 

@@ -2,8 +2,9 @@
 # A schedule for CPU users, chosen by time to success on Ant Maze among the candidates measured
 # in docs/schedules.md (each change is a row of docs/deviations.md). It overrides the env's
 # training settings. Learning here is bound by gradient steps per second, not by env steps:
-# this schedule keeps the paper's updates per env step and makes each update ~4x cheaper, and
-# its low level's actor learns at TD3's rate (3e-4), which took fewer env steps to each goal.
+# this schedule keeps the paper's updates per env step, each with ~4x fewer matmul FLOPs
+# (128-128 against 300-300), and its low level's actor learns at TD3's rate (3e-4), which took
+# fewer env steps to each goal.
 # Its correction draws 4 random candidates, not 8: 1.15x the env steps/s, and
 # a median 400k steps to (16, 0) over 3 seeds against 650k-700k with 8.
 eval_episodes: 20  # per eval goal: 50 (the reference) would cost ~15 % of a block at this speed
