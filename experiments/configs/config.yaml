@@ -33,9 +33,10 @@ keep_every: null  # also keep every checkpoint whose index is a multiple of this
 compile: optimized  # quick: XLA's CPU backend optimisation off, for smoke runs: programs
                    # compile ~30 % faster and run ~2x slower (hirl_jax.train.QUICK_COMPILE)
 tune_malloc: true  # keep glibc malloc from unmapping freed blocks, so XLA's per-call intermediates
-                  # are not page-faulted in again on every call: the same floats, ~1.4x the env
-                  # steps/s at the paper's schedule (hirl_jax/runtime.py,
-                  # benchmarks/malloc_tuning.py); false leaves glibc's defaults
+                  # are not page-faulted in again on every call: the same floats, 1.14-1.25x the
+                  # env steps/s at the paper's schedule, 1.01x at fast's (hirl_jax/runtime.py,
+                  # benchmarks/malloc_tuning.py, docs/results/bench/malloc_tuning-*); false leaves
+                  # glibc's defaults
 logger: csv  # metrics.csv is always written; tensorboard (or csv,tensorboard) adds event files
              # in OUT/tensorboard/seed_<i>/ with the same scalars
 
