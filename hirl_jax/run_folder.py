@@ -224,6 +224,23 @@ def leaf_digests(leaves: dict) -> dict:
   return {k: digest(v) for k, v in leaves.items()}
 
 
+# The replay buffers' row fields by their names before they were renamed (obs was "s", ...). A
+# checkpoint saved before that has no digest file (digests came later), and its leaves are in
+# the order of the old names, which sort differently: it is restored under them (legacy_rows).
+LEGACY_ROW_NAMES = {"obs": "s", "next_obs": "s2", "subgoal": "g", "next_subgoal": "g2",
+                    "action": "a", "reward": "r", "discount": "d", "step_in_segment": "i",
+                    "task_goal": "tg", "segment": "seg", "obs_goal": "o", "next_obs_goal": "o2"}
+
+
+def renamed_rows(tree, names: dict):
+  """`tree` with the keys of each replay-buffer row dict (a dict with a discount field, under
+  either name) renamed by `names`."""
+  def is_row(x):
+    return isinstance(x, dict) and ("discount" in x or "d" in x)
+  return jax.tree.map(lambda x: {names.get(k, k): v for k, v in x.items()} if is_row(x) else x,
+                      tree, is_leaf=is_row)
+
+
 class DamagedCheckpoint(ValueError):
   """No checkpoint of a run folder verifies (or the one asked for does not)."""
 
@@ -231,7 +248,8 @@ class DamagedCheckpoint(ValueError):
 class Checkpoints:
   """A run folder's orbax checkpoints. Each save first writes `digest-<i>.json`, the digests of
   the state's leaves, then the checkpoint; `restore` checks a checkpoint against its digests
-  (a checkpoint saved before digests existed is checked for being readable only)."""
+  (a checkpoint saved before digests existed is checked for being readable only, and read with
+  the buffers' old row names, LEGACY_ROW_NAMES)."""
 
   def __init__(self, out: str, keep: int | None = None, keep_every: int | None = None):
     import orbax.checkpoint as ocp
@@ -247,7 +265,7 @@ class Checkpoints:
     import orbax.checkpoint as ocp
     leaves = to_checkpoint(state)
     os.makedirs(self.path, exist_ok=True)
-    write_json(self._digest_path(index), leaf_digests(leaves))
+    write_json(self._digest_path(index), {"leaves": leaf_digests(leaves)})
     try:
       self.manager.save(index, args=ocp.args.StandardSave(leaves))
       self.manager.wait_until_finished()
@@ -263,6 +281,10 @@ class Checkpoints:
     """Checkpoint `index` restored into `abstract_state`'s structure; DamagedCheckpoint naming
     what is wrong if it cannot be read or does not match its digests."""
     import orbax.checkpoint as ocp
+    digests = self._digests(index)
+    legacy = digests is None  # saved before digests, and before the rows' names changed
+    if legacy:
+      abstract_state = renamed_rows(abstract_state, LEGACY_ROW_NAMES)
     flat, treedef = jax.tree.flatten(abstract_state)
     target = {str(i): x for i, x in enumerate(flat) if x.size}
     where = f"checkpoint {index} in {self.path}"
@@ -272,14 +294,16 @@ class Checkpoints:
       lines = str(e).strip().splitlines()
       raise DamagedCheckpoint(f"{where} cannot be read ({type(e).__name__}: "
                               f"{lines[0][:200] if lines else ''})") from None
-    digests = self._digests(index)
-    if digests is not None:
+    if not legacy:
       bad = [k for k, d in leaf_digests(saved).items() if digests.get(k) != d]
       if bad or set(digests) != set(saved):
         raise DamagedCheckpoint(f"{where} does not match its digests ({len(bad)} of "
                                 f"{len(saved)} leaves differ)")
-    return jax.tree.unflatten(treedef, [saved[str(i)] if x.size else jnp.zeros(x.shape, x.dtype)
-                                        for i, x in enumerate(flat)])
+    state = jax.tree.unflatten(treedef, [saved[str(i)] if x.size else jnp.zeros(x.shape, x.dtype)
+                                         for i, x in enumerate(flat)])
+    if legacy:
+      state = renamed_rows(state, {old: new for new, old in LEGACY_ROW_NAMES.items()})
+    return state
 
   def _digests(self, index: int) -> dict | None:
     path = self._digest_path(index)
@@ -287,8 +311,8 @@ class Checkpoints:
       return None  # saved before checkpoints had digests
     try:
       with open(path) as f:
-        return json.load(f)
-    except (OSError, ValueError):
+        return dict(json.load(f)["leaves"])
+    except (OSError, ValueError, KeyError, TypeError):
       return {}  # a damaged digest file verifies nothing
 
   def restore_newest(self, abstract_state, upto: int | None = None):

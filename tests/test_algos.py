@@ -71,7 +71,7 @@ def test_a_variant_registered_outside_the_library_trains_with_its_hooks(fixed_su
   st, metrics = quick.jit(trainer.train)(jax.random.PRNGKey(0))
   n = int(st.hi_buf.size)
   assert n == 10 * s // 10
-  np.testing.assert_array_equal(np.asarray(st.hi_buf.data["g"][:n]),
+  np.testing.assert_array_equal(np.asarray(st.hi_buf.data["subgoal"][:n]),
                                 np.tile([2.0, -1.0], (n, 1)))
   for k in ("lo_critic", "hi_critic", "hi_actor"):
     assert np.isfinite(np.asarray(metrics[k])).all() and np.asarray(metrics[k])[-1] != 0.0, k

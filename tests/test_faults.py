@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 
+import jax
 import pytest
 
 from doubles import free_point_maze
@@ -108,7 +109,7 @@ def test_a_checkpoint_that_does_not_match_its_digests_is_not_used(reference, tmp
   out = _copy(reference, tmp_path / "digest")
   path = out / "checkpoints" / "digest-2.json"
   digests = json.loads(path.read_text())
-  digests["0"] = "0" * 64
+  digests["leaves"]["0"] = "0" * 64
   path.write_text(json.dumps(digests))
   capsys.readouterr()
   policy = load_policy(str(out), seed=1)
@@ -175,14 +176,23 @@ def test_a_full_disk_stops_the_run_with_exit_4_and_loses_nothing(reference, tmp_
 
 
 def test_checkpoints_saved_before_digests_still_load_and_resume(reference, tmp_path, capsys):
-  """A run folder from before checkpoints had digests (no digest-i.json): its checkpoints are
-  read unchecked, with no warning, and it resumes to the uninterrupted result."""
+  """A run folder from before checkpoints had digests: its checkpoints have no digest-i.json
+  and hold the replay buffers' rows under their old names (run_folder.LEGACY_ROW_NAMES), so
+  their leaves sort in another order. Such a checkpoint is read unchecked, with no warning, its
+  rows renamed, and the folder resumes to the uninterrupted result."""
+  import orbax.checkpoint as ocp
+
   out = _copy(reference, tmp_path / "old")
-  for i in (1, 2):
-    os.remove(out / "checkpoints" / f"digest-{i}.json")
-  shutil.rmtree(out / "checkpoints" / "2")  # so that the resume has a block to run
+  _, _, state, _ = run_folder.load_state(str(reference), step=1)
+  old = run_folder.renamed_rows(state, run_folder.LEGACY_ROW_NAMES)
+  assert jax.tree.structure(old) != jax.tree.structure(state)
+  shutil.rmtree(out / "checkpoints")
+  with ocp.CheckpointManager(str(out / "checkpoints")) as m:  # as the runner saved then
+    m.save(1, args=ocp.args.StandardSave(run_folder.to_checkpoint(old)))
+    m.wait_until_finished()
   capsys.readouterr()
-  assert load_policy(str(out), seed=0).checkpoint == 1
+  policy = load_policy(str(out), seed=0)
+  assert policy.checkpoint == 1
   assert run.main(HIRO + [f"out={out}", "resume=true"]) == 0
   assert "warning" not in capsys.readouterr().err
   assert without_clock(out / "metrics.csv") == without_clock(reference / "metrics.csv")

@@ -75,10 +75,10 @@ def test_hac_batches_from_collected_segments():
   for k in range(64):
     s_in = np.asarray(b.obs[k, :5])
     g = np.asarray(b.obs[k, 5:])
-    i = int(np.nonzero((np.abs(lo["a"][:60] - np.asarray(b.action[k])).sum(1) == 0))[0][0])
+    i = int(np.nonzero((np.abs(lo["action"][:60] - np.asarray(b.action[k])).sum(1) == 0))[0][0])
     base, step = i - (i % (n * c)), (i % (n * c)) // n
     later = [base + j * n + i % n for j in range(step, c)]
-    assert any(np.allclose(lo["s2"][j, :2] - lo["s"][i, :2], g, atol=1e-5) for j in later)
+    assert any(np.allclose(lo["next_obs"][j, :2] - lo["obs"][i, :2], g, atol=1e-5) for j in later)
     assert s_in[0] == 0.0 and s_in[1] == 0.0  # the low level still has its x, y zeroed
   assert set(np.unique(np.asarray(b.reward))) <= {0.0, -1.0}
   hb = quick.jit(lambda s, k: tr.algo.high_sample(tr, s, k))(st, jax.random.PRNGKey(8))

@@ -264,9 +264,9 @@ def test_student_subgoals_are_the_student_actors_output():
   buf = jax.tree.map(lambda x: np.asarray(x[4]), states[-1].hi_buf.data)
   def check(i, learner):
     sl = slice(i * rows_per_iter, (i + 1) * rows_per_iter)
-    obs = np.concatenate([buf["states"][sl, 0], buf["tg"][sl]], -1)
+    obs = np.concatenate([buf["states"][sl, 0], buf["task_goal"][sl]], -1)
     actor = jax.tree.map(lambda x: x[4], getattr(states[i], learner).actor)
-    np.testing.assert_allclose(buf["g"][sl], np.asarray(trainer.hi_nets.act(actor, obs)),
+    np.testing.assert_allclose(buf["subgoal"][sl], np.asarray(trainer.hi_nets.act(actor, obs)),
                                rtol=1e-6, atol=1e-6, err_msg=f"{i} {learner}")
   for i in range(I_START, I_TAIL):
     check(i, "student")
@@ -326,7 +326,7 @@ def test_hirl_norelabel_student_samples_only_the_newest_window():
   old = int(st.hi_buf.size) + rows_per_iter - 50  # rows outside the window at update time
   assert old >= 20 and int(st.hi_buf.size) + rows_per_iter <= st.hi_buf.capacity
   data = dict(st.hi_buf.data)
-  data["r"] = data["r"].at[:old].set(1e6)
+  data["reward"] = data["reward"].at[:old].set(1e6)
   _, log = it(st.replace(hi_buf=st.hi_buf.replace(data=data)), jnp.int32(last))
   assert float(log["hi_critic"]) > 1e4, float(log["hi_critic"])
   assert float(log["student_critic"]) < 1e3, float(log["student_critic"])

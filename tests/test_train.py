@@ -171,14 +171,14 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   st, _ = quick.jit(on.train)(jax.random.PRNGKey(4), _entry(stack_hypers(SWEEP), 0))
   rows = buffer_sample(st.hi_buf, jax.random.PRNGKey(5), 64)
   b_off = off.algo.high_batch(off, st, rows, jax.random.PRNGKey(6))
-  np.testing.assert_array_equal(np.asarray(b_off.action), np.asarray(rows["g"]))
+  np.testing.assert_array_equal(np.asarray(b_off.action), np.asarray(rows["subgoal"]))
   b_on = on.algo.high_batch(on, st, rows, jax.random.PRNGKey(6))
-  assert not np.allclose(np.asarray(b_on.action), np.asarray(rows["g"]))
+  assert not np.allclose(np.asarray(b_on.action), np.asarray(rows["subgoal"]))
   # ... to exactly HIRO's correction of these rows under the current low-level actor, with the
   # first layer shared (the default) or on the built inputs (shared_first_layer=False)
   assert on.algo.shared_first_layer
   policy = lambda x: on.lo_nets.act(st.lo.actor, x)
-  want = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"], rows["states"],
+  want = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["subgoal"], rows["states"],
                                     rows["actions"], policy, on.dims, on.limits)
   np.testing.assert_allclose(np.asarray(b_on.action), np.asarray(want), rtol=1e-6, atol=1e-6)
   built = _tiny("hiro", total_steps=800, shared_first_layer=False)
@@ -186,7 +186,7 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   np.testing.assert_allclose(np.asarray(b_built.action), np.asarray(want), rtol=1e-6, atol=1e-6)
   # train.correction_random sets the candidates the trainer's correction draws (reference: 8)
   few = _tiny("hiro", total_steps=800, correction_random=2)
-  want_few = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"], rows["states"],
+  want_few = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["subgoal"], rows["states"],
                                         rows["actions"], policy, on.dims, on.limits, 2)
   assert not np.allclose(np.asarray(want_few), np.asarray(want))
   np.testing.assert_allclose(np.asarray(few.algo.high_batch(few, st, rows, jax.random.PRNGKey(6)).action),
@@ -195,12 +195,12 @@ def test_norelabel_keeps_stored_goals_and_relabel_changes_them():
   # rest keep their stored goals (reference: all rows)
   half = _tiny("hiro", total_steps=800, correction_fraction=0.5)
   got_half = np.asarray(half.algo.high_batch(half, st, rows, jax.random.PRNGKey(6)).action)
-  want_half = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["g"][:32],
+  want_half = hiro.off_policy_correction(jax.random.PRNGKey(6), rows["subgoal"][:32],
                                          rows["states"][:32], rows["actions"][:32], policy,
                                          on.dims, on.limits)
   np.testing.assert_allclose(got_half[:32], np.asarray(want_half), rtol=1e-6, atol=1e-6)
-  assert not np.allclose(got_half[:32], np.asarray(rows["g"][:32]))
-  np.testing.assert_array_equal(got_half[32:], np.asarray(rows["g"][32:]))
+  assert not np.allclose(got_half[:32], np.asarray(rows["subgoal"][:32]))
+  np.testing.assert_array_equal(got_half[32:], np.asarray(rows["subgoal"][32:]))
   # the high-level transition: s_t and s_{t+c} with the task goal, reward 0.1 x sum of rewards
   np.testing.assert_array_equal(np.asarray(b_on.obs[:, :5]), np.asarray(rows["states"][:, 0]))
   np.testing.assert_array_equal(np.asarray(b_on.next_obs[:, :5]),
@@ -222,16 +222,16 @@ def test_collected_transitions_follow_hiro():
 def _check_collected(trainer, st, scale):
   lo, hi = st.lo_buf.data, st.hi_buf.data
   n = 10 * 2
-  s, g, s2, g2 = (np.asarray(lo[k][:n]) for k in ("s", "g", "s2", "g2"))
+  s, g, s2, g2 = (np.asarray(lo[k][:n]) for k in ("obs", "subgoal", "next_obs", "next_subgoal"))
   np.testing.assert_allclose(g2, s[:, :2] + g - s2[:, :2], atol=1e-5)
-  np.testing.assert_allclose(np.asarray(lo["r"][:n]), -np.linalg.norm(g2, axis=1), atol=1e-5)
+  np.testing.assert_allclose(np.asarray(lo["reward"][:n]), -np.linalg.norm(g2, axis=1), atol=1e-5)
   states = np.asarray(hi["states"][:2])  # (envs, c + 1, obs); low rows are (step, env)
   np.testing.assert_allclose(states[:, 0], s[:2], atol=0)
   np.testing.assert_allclose(states[:, -1], s2[-2:], atol=0)
-  np.testing.assert_allclose(np.asarray(hi["g"][:2]), g[:2], atol=0)
-  task_r = -np.linalg.norm(states[:, 1:, :2] - np.asarray(hi["tg"][:2])[:, None], axis=-1)
-  np.testing.assert_allclose(np.asarray(hi["r"][:2]), scale * task_r.sum(1), rtol=1e-5)
-  assert (np.asarray(hi["r"][:2]) < 0).all()
+  np.testing.assert_allclose(np.asarray(hi["subgoal"][:2]), g[:2], atol=0)
+  task_r = -np.linalg.norm(states[:, 1:, :2] - np.asarray(hi["task_goal"][:2])[:, None], axis=-1)
+  np.testing.assert_allclose(np.asarray(hi["reward"][:2]), scale * task_r.sum(1), rtol=1e-5)
+  assert (np.asarray(hi["reward"][:2]) < 0).all()
   assert int(st.hi_buf.size) == 2 and int(st.lo_buf.size) == n
 
 

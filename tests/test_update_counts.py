@@ -84,4 +84,4 @@ def test_default_ant_configuration_runs():
   g = np.asarray(trainer.algo.high_batch(trainer, st, rows, jax.random.PRNGKey(2)).action)
   assert g.shape == (100, 15) and np.isfinite(g).all()
   assert (np.abs(g) <= lim + 1e-6).all()
-  assert not np.allclose(g, np.asarray(rows["g"]))  # the correction ran
+  assert not np.allclose(g, np.asarray(rows["subgoal"]))  # the correction ran

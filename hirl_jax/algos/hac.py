@@ -52,15 +52,16 @@ class Hac(TwoLevel):
     k_i, k_f, k_h = jax.random.split(key, 3)
     idx = jax.random.randint(k_i, (cfg.batch_size,), 0, jnp.maximum(buf.size, 1))
     rows = jax.tree.map(lambda d: d[idx], buf.data)
-    fut = hac.future_index(k_f, idx, cfg.c - 1 - rows["i"], cfg.num_envs, buf.capacity)
-    g_h, g2_h, r_h, d_h = hac.hindsight_low(rows["s"], rows["s2"], buf.data["s2"][fut],
-                                            tr.dims, hp.hac_threshold)
-    r_o, d_o = hac.sparse_reward(rows["g2"], hp.hac_threshold)
+    fut = hac.future_index(k_f, idx, cfg.c - 1 - rows["step_in_segment"], cfg.num_envs, buf.capacity)
+    g_h, g2_h, r_h, d_h = hac.hindsight_low(rows["obs"], rows["next_obs"],
+                                            buf.data["next_obs"][fut], tr.dims, hp.hac_threshold)
+    r_o, d_o = hac.sparse_reward(rows["next_subgoal"], hp.hac_threshold)
     her = jax.random.uniform(k_h, idx.shape) < hp.her_ratio
     pick = lambda a, b: jnp.where(her.reshape(her.shape + (1,) * (a.ndim - 1)), a, b)
-    g, g2 = pick(g_h, rows["g"]), pick(g2_h, rows["g2"])
-    return Batch(obs=hiro.low_level_input(rows["s"], g), action=rows["a"], reward=pick(r_h, r_o),
-                 next_obs=hiro.low_level_input(rows["s2"], g2), discount=pick(d_h, d_o))
+    g, g2 = pick(g_h, rows["subgoal"]), pick(g2_h, rows["next_subgoal"])
+    return Batch(obs=hiro.low_level_input(rows["obs"], g), action=rows["action"],
+                 reward=pick(r_h, r_o), next_obs=hiro.low_level_input(rows["next_obs"], g2),
+                 discount=pick(d_h, d_o))
 
   def high_sample(self, tr, st, key):
     """Hindsight action transitions, subgoal-testing penalties for tested subgoals the low level
@@ -73,17 +74,17 @@ class Hac(TwoLevel):
     s0, s1 = rows["states"][:, 0], rows["states"][:, -1]
     n = cfg.num_envs
     age = (buf.ptr - 1 - idx) % buf.capacity  # rows written after this one
-    left = jnp.minimum(env.config.episode_length // cfg.c - 1 - rows["seg"], age // n)
+    left = jnp.minimum(env.config.episode_length // cfg.c - 1 - rows["segment"], age // n)
     fut = hac.future_index(k_f, idx, left, n, buf.capacity)
     task_dims = jnp.arange(env.goal_size)
     achieved = buf.data["states"][fut, -1][:, task_dims]
     her = jax.random.uniform(k_h, idx.shape) < hp.her_ratio
-    tg = jnp.where(her[:, None], achieved, rows["tg"])
-    missed = jnp.logical_not(hac.reached(hiro.goal_transition(s0, rows["g"], s1, tr.dims),
+    tg = jnp.where(her[:, None], achieved, rows["task_goal"])
+    missed = jnp.logical_not(hac.reached(hiro.goal_transition(s0, rows["subgoal"], s1, tr.dims),
                                          hp.hac_threshold))
     penalty = rows["tested"] & missed & (jax.random.uniform(k_p, idx.shape) < 0.5)
     action, reward, discount = hac.high_transition(
-        s0, s1, rows["g"], tg, tr.limits, tr.dims, task_dims, env.config.success_radius,
+        s0, s1, rows["subgoal"], tg, tr.limits, tr.dims, task_dims, env.config.success_radius,
         cfg.c, penalty)
     return Batch(obs=jnp.concatenate([s0, tg], -1), action=action, reward=reward,
                  next_obs=jnp.concatenate([s1, tg], -1), discount=discount)

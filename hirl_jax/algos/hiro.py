@@ -48,7 +48,7 @@ class Hiro(TwoLevel):
     the current low-level policy."""
     if not self.relabel:
       return super().high_batch(tr, st, rows, key)
-    g = rows["g"]
+    g = rows["subgoal"]
     policy = (tr.lo_nets.act_split(st.lo.actor) if self.shared_first_layer
               else (lambda x: tr.lo_nets.act(st.lo.actor, x)))
     n = corrected_rows(self.correction_fraction, g.shape[0])  # rows are uniform draws, so the
@@ -56,4 +56,4 @@ class Hiro(TwoLevel):
       fixed = hiro.off_policy_correction(key, g[:n], rows["states"][:n], rows["actions"][:n],
                                          policy, tr.dims, tr.limits, self.correction_random)
     g = fixed if n == g.shape[0] else jnp.concatenate([fixed, g[n:]], 0)
-    return super().high_batch(tr, st, {**rows, "g": g}, key)
+    return super().high_batch(tr, st, {**rows, "subgoal": g}, key)

@@ -25,18 +25,20 @@ class TD3(Algorithm):
   def buffer_rows(self, tr):
     f32, env = jnp.float32, tr.env
     o = env.observation_size + env.goal_size
-    row = {"o": jnp.zeros(o, f32), "a": jnp.zeros(env.action_size, f32), "r": jnp.zeros((), f32),
-           "o2": jnp.zeros(o, f32), "d": jnp.zeros((), f32)}
+    row = {"obs_goal": jnp.zeros(o, f32), "action": jnp.zeros(env.action_size, f32),
+           "reward": jnp.zeros((), f32), "next_obs_goal": jnp.zeros(o, f32),
+           "discount": jnp.zeros((), f32)}
     return row, None
 
   def store(self, tr, st, tr_steps, subgoal, env_start, tested):
     flat = lambda x: x.reshape((-1,) + x.shape[2:])
     one = jnp.ones(tr.cfg.c * tr.cfg.num_envs)  # the time limit is not terminal (docs/tasks.md §1.4)
-    rows = {"o": flat(tr_steps["o"]), "a": flat(tr_steps["a"]), "r": flat(tr_steps["task_r"]),
-            "o2": flat(tr_steps["o2"]), "d": one}
+    rows = {"obs_goal": flat(tr_steps["o"]), "action": flat(tr_steps["a"]),
+            "reward": flat(tr_steps["task_r"]), "next_obs_goal": flat(tr_steps["o2"]),
+            "discount": one}
     return st.replace(lo_buf=buffer_add(st.lo_buf, rows))
 
   def low_batch(self, tr, st, key):
     rows = buffer_sample(st.lo_buf, key, tr.cfg.batch_size)
-    return Batch(obs=rows["o"], action=rows["a"], reward=rows["r"], next_obs=rows["o2"],
-                 discount=rows["d"])
+    return Batch(obs=rows["obs_goal"], action=rows["action"], reward=rows["reward"],
+                 next_obs=rows["next_obs_goal"], discount=rows["discount"])

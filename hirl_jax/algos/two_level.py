@@ -73,12 +73,14 @@ class TwoLevel(Algorithm):
   def buffer_rows(self, tr):
     f32, env, c = jnp.float32, tr.env, tr.cfg.c
     n_obs, n_act, g = env.observation_size, env.action_size, len(tr.dims)
-    lo = {"s": jnp.zeros(n_obs, f32), "g": jnp.zeros(g, f32), "a": jnp.zeros(n_act, f32),
-          "r": jnp.zeros((), f32), "s2": jnp.zeros(n_obs, f32), "g2": jnp.zeros(g, f32),
-          "d": jnp.zeros((), f32), "i": jnp.zeros((), jnp.int32)}
+    lo = {"obs": jnp.zeros(n_obs, f32), "subgoal": jnp.zeros(g, f32),
+          "action": jnp.zeros(n_act, f32), "reward": jnp.zeros((), f32),
+          "next_obs": jnp.zeros(n_obs, f32), "next_subgoal": jnp.zeros(g, f32),
+          "discount": jnp.zeros((), f32), "step_in_segment": jnp.zeros((), jnp.int32)}
     hi = {"states": jnp.zeros((c + 1, n_obs), f32), "actions": jnp.zeros((c, n_act), f32),
-          "g": jnp.zeros(g, f32), "r": jnp.zeros((), f32), "tg": jnp.zeros(env.goal_size, f32),
-          "d": jnp.zeros((), f32), "tested": jnp.zeros((), bool), "seg": jnp.zeros((), jnp.int32)}
+          "subgoal": jnp.zeros(g, f32), "reward": jnp.zeros((), f32),
+          "task_goal": jnp.zeros(env.goal_size, f32), "discount": jnp.zeros((), f32),
+          "tested": jnp.zeros((), bool), "segment": jnp.zeros((), jnp.int32)}
     return lo, hi
 
   # Acting -----------------------------------------------------------------------------------
@@ -112,16 +114,17 @@ class TwoLevel(Algorithm):
     n = cfg.num_envs
     flat = lambda x: x.reshape((-1,) + x.shape[2:])
     s, g, s2 = tr_steps["s"], tr_steps["g"], tr_steps["s2"]
-    lo = {"s": flat(s), "g": flat(g), "a": flat(tr_steps["a"]),
-          "r": flat(hiro.intrinsic_reward(s, g, s2, dims)), "s2": flat(s2),
-          "g2": flat(tr_steps["g2"]), "d": jnp.ones(cfg.c * n),  # the time limit is not terminal
-          "i": jnp.repeat(jnp.arange(cfg.c, dtype=jnp.int32), n)}  # step within the segment
+    lo = {"obs": flat(s), "subgoal": flat(g), "action": flat(tr_steps["a"]),
+          "reward": flat(hiro.intrinsic_reward(s, g, s2, dims)), "next_obs": flat(s2),
+          "next_subgoal": flat(tr_steps["g2"]),
+          "discount": jnp.ones(cfg.c * n),  # the time limit is not terminal
+          "step_in_segment": jnp.repeat(jnp.arange(cfg.c, dtype=jnp.int32), n)}
     states = jnp.concatenate([s, s2[-1:]], axis=0)  # (c + 1, N, obs)
     hi = {"states": jnp.swapaxes(states, 0, 1), "actions": jnp.swapaxes(tr_steps["a"], 0, 1),
-          "g": subgoal, "r": st.hyper.high_reward_scale * tr_steps["task_r"].sum(0),
-          "tg": env_start.info["goal"], "d": jnp.ones(n),
+          "subgoal": subgoal, "reward": st.hyper.high_reward_scale * tr_steps["task_r"].sum(0),
+          "task_goal": env_start.info["goal"], "discount": jnp.ones(n),
           "tested": tested if tested is not None else jnp.zeros(n, bool),
-          "seg": (env_start.info["step"] // cfg.c).astype(jnp.int32)}
+          "segment": (env_start.info["step"] // cfg.c).astype(jnp.int32)}
     with jax.named_scope("store"):
       st = st.replace(hi_buf=buffer_add(st.hi_buf, hi))
     return st.replace(lo_buf=buffer_add(st.lo_buf, lo))
@@ -129,16 +132,18 @@ class TwoLevel(Algorithm):
   # Learning ---------------------------------------------------------------------------------
   def low_batch(self, tr, st, key):
     rows = buffer_sample(st.lo_buf, key, tr.cfg.batch_size)
-    return Batch(obs=hiro.low_level_input(rows["s"], rows["g"]), action=rows["a"],
-                 reward=rows["r"], next_obs=hiro.low_level_input(rows["s2"], rows["g2"]),
-                 discount=rows["d"])
+    return Batch(obs=hiro.low_level_input(rows["obs"], rows["subgoal"]), action=rows["action"],
+                 reward=rows["reward"],
+                 next_obs=hiro.low_level_input(rows["next_obs"], rows["next_subgoal"]),
+                 discount=rows["discount"])
 
   def high_batch(self, tr, st, rows, key) -> Batch:
     """The high level's batch from sampled rows: the stored subgoal as the action."""
-    tg = rows["tg"]
-    return Batch(obs=jnp.concatenate([rows["states"][:, 0], tg], -1), action=rows["g"],
-                 reward=rows["r"], next_obs=jnp.concatenate([rows["states"][:, -1], tg], -1),
-                 discount=rows["d"])
+    tg = rows["task_goal"]
+    return Batch(obs=jnp.concatenate([rows["states"][:, 0], tg], -1), action=rows["subgoal"],
+                 reward=rows["reward"],
+                 next_obs=jnp.concatenate([rows["states"][:, -1], tg], -1),
+                 discount=rows["discount"])
 
   def high_sample(self, tr, st, key) -> Batch:
     k_s, k_r = jax.random.split(key)
