@@ -5,7 +5,7 @@ only_seed: null
 steps: 1000000
 eval_every: 50000
 eval_episodes: 20
-out: /work/runs/s22/fast-alone-session22
+out: /work/runs/s22/fast-alone-epyc1-seed0
 checkpoint_every: 1
 keep_checkpoints: 2
 compile: optimized

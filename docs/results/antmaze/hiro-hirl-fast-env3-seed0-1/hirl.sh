@@ -1,8 +1,8 @@
 #!/bin/bash
-# Session 39: lone HiRL fast runs on Maze's default physics (env_defaults=3), on the machine that
-# ran HIRO's seed 0 this session, each stopped at its first evaluation where (16, 16) >= 0.8 or
-# whose clock is past 2700 s. Seed 0 as written; seed 1 with seed=1, out=.../hirl-seed1 and 1800 s
-# (to end within the session).
+# Lone HiRL fast runs on Maze's default physics (env_defaults=3), on the machine that ran
+# HIRO's seed 0 (hiro-seed0/), each stopped at its first evaluation where (16, 16) >= 0.8 or
+# whose clock is past 2700 s. Seed 0 as written; seed 1 with seed=1, out=.../hirl-seed1 and
+# 1800 s.
 export MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa JAX_COMPILATION_CACHE_DIR=/work/main/.jax_cache JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=1
 cd /work/runner
 out=/work/runs/s39/hirl-seed0

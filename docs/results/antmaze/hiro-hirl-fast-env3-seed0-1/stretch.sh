@@ -1,5 +1,5 @@
 #!/bin/bash
-# Session 39: a lone HIRO fast run on Maze's default physics (env_defaults=3), seed 0, for the (0, 16)
+# A lone HIRO fast run on Maze's default physics (env_defaults=3), seed 0, for the (0, 16)
 # stretch target: stopped at the first evaluation where (0, 16) >= 0.8 or whose clock is past
 # 5700 s (90 min and a cold compile's margin).
 export MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa JAX_COMPILATION_CACHE_DIR=/work/main/.jax_cache JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=1

@@ -1,10 +1,10 @@
-"""The session-16 probe of HAC's high-level batch (a record of how docs/results/point/README.md's
+"""The probe of HAC's high-level batch (a record of how docs/results/point/README.md's
 probe figures were made, not a maintained tool): trains a run's config block by block and, after
 each 3,040-step block, prints the share of reward-0 and penalty rows, the critic's Q at the
 batch's actions by row kind, the TD targets, and Q and log(-Q/H) at pi_h's subgoals.
 
     python docs/results/point/hac-critic-48k/probe_high_batch.py STEPS [key=value ...]
-    # CFG=path/to/config.yaml (default: hac-huber-noinit-4seeds-48k's, i.e. session 15's
+    # CFG=path/to/config.yaml (default: hac-huber-noinit-4seeds-48k's
     # critics; train.critic_loss=mse train.hac_q_init=-0.067 gives the reference's)
 """
 import sys, os, json

@@ -4,7 +4,7 @@ only_seed: null
 steps: 2500000
 eval_every: 50000
 eval_episodes: 20
-out: session34/hiro-5seeds
+out: hirl-vs-hiro-fast-env1-4v5seeds/hiro-5seeds
 checkpoint_every: 1
 keep_checkpoints: 2
 compile: optimized
@@ -84,12 +84,12 @@ pooled_from:
   seeds:
   - 2
   clock_seeds: 1
-- out: session33/hiro-seed3
+- out: hirl-vs-hiro-fast-env1-4v4seeds/hiro-seed3
   seed: 3
   seeds:
   - 3
   clock_seeds: 1
-- out: session34/hiro-seed4
+- out: hirl-vs-hiro-fast-env1-4v5seeds/hiro-seed4
   seed: 4
   seeds:
   - 4

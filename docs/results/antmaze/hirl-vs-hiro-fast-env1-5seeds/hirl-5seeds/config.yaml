@@ -4,7 +4,7 @@ only_seed: null
 steps: 1500000
 eval_every: 50000
 eval_episodes: 20
-out: session35/hirl-5seeds
+out: hirl-vs-hiro-fast-env1-5seeds/hirl-5seeds
 checkpoint_every: 1
 keep_checkpoints: 2
 compile: optimized
@@ -69,27 +69,27 @@ env_overrides: {}
 env: antmaze
 algo: hirl
 pooled_from:
-- out: session28/hirl-seed0
+- out: hirl-vs-hiro-fast-env1-1v3seeds/hirl-seed0
   seed: 0
   seeds:
   - 0
   clock_seeds: 1
-- out: session29/hirl-seed1
+- out: hirl-vs-hiro-fast-env1-3v3seeds/hirl-seed1
   seed: 1
   seeds:
   - 1
   clock_seeds: 1
-- out: session29/hirl-seed2
+- out: hirl-vs-hiro-fast-env1-3v3seeds/hirl-seed2
   seed: 2
   seeds:
   - 2
   clock_seeds: 1
-- out: session34/hirl-seed3
+- out: hirl-vs-hiro-fast-env1-4v5seeds/hirl-seed3
   seed: 3
   seeds:
   - 3
   clock_seeds: 1
-- out: session35/hirl-seed4
+- out: hirl-vs-hiro-fast-env1-5seeds/hirl-seed4
   seed: 4
   seeds:
   - 4

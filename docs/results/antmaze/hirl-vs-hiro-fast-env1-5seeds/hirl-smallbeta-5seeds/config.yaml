@@ -4,7 +4,7 @@ only_seed: null
 steps: 1500000
 eval_every: 50000
 eval_episodes: 20
-out: session35/hirl-smallbeta-5seeds
+out: hirl-vs-hiro-fast-env1-5seeds/hirl-smallbeta-5seeds
 checkpoint_every: 1
 keep_checkpoints: 2
 compile: optimized
@@ -69,27 +69,27 @@ env_overrides: {}
 env: antmaze
 algo: hirl
 pooled_from:
-- out: session30/hirl-smallbeta-seed0
+- out: hirl-smallbeta-fast-env1-2seeds/hirl-smallbeta-seed0
   seed: 0
   seeds:
   - 0
   clock_seeds: 1
-- out: session30/hirl-smallbeta-seed1
+- out: hirl-smallbeta-fast-env1-2seeds/hirl-smallbeta-seed1
   seed: 1
   seeds:
   - 1
   clock_seeds: 1
-- out: session31/hirl-smallbeta-seed2
+- out: hirl-smallbeta-3seeds-teacher-init-fast-env1/hirl-smallbeta-seed2
   seed: 2
   seeds:
   - 2
   clock_seeds: 1
-- out: session32/hirl-smallbeta-seed3
+- out: hirl-smallbeta-fast-env1-4seeds/hirl-smallbeta-seed3
   seed: 3
   seeds:
   - 3
   clock_seeds: 1
-- out: session35/hirl-smallbeta-seed4
+- out: hirl-vs-hiro-fast-env1-5seeds/hirl-smallbeta-seed4
   seed: 4
   seeds:
   - 4
