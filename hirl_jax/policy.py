@@ -99,9 +99,9 @@ def _load_brax_policy(out: str, config: dict, seed: int, step: int | None) -> Po
   # among its initializers when loading: map it back to None, the default.
   path = os.path.join(folder, f"{step:012d}")
   with mock.patch.dict(networks.KERNEL_INITIALIZER, {None: None}):
-    config = agent_checkpoint.load_config(path)
+    network_config = agent_checkpoint.load_config(path)
   params = agent_checkpoint.load(path)
-  nets = checkpoint.get_network(config, factory)
+  nets = checkpoint.get_network(network_config, factory)
   inference = agent_networks.make_inference_fn(nets)(params, deterministic=True)
   env = envs.make(config["env"], **env_overrides_of(config))
   adapter = envs.to_brax(env)
